@@ -2,13 +2,15 @@
 
 1. The regular-pose certificate against sampling nearby poses everywhere.
 
-Where every spectrum has the largest rank its matrix can have and the closure
-equations are independent, :meth:`cdof.pose_engine.PoseEngine.regular` skips the
+Where every spectrum has the largest rank its matrix can have (at this pose's
+neighbourhood, or at any joint values) and the closure Jacobian has the largest rank
+it has at any joint values, :meth:`cdof.pose_engine.PoseEngine.regular` skips the
 nearby poses. Over every shipped robot, at the nominal pose and along a line of each
 actuated joint, the engine with the certificate and the engine that samples nearby
 poses everywhere (``certify=False``) must give the same counts, kinds, finite
 mobility and pattern, and distances equal to 1e-9 relative; and the certificate must
-actually apply somewhere (the non-redundant robots) and not everywhere.
+actually apply somewhere (independent or structurally redundant equations) and not
+everywhere.
 
 2. The nearby moves projected loop by loop (the arrow normal equations of
 :mod:`cdof.tangent_spaces`, used for big mechanisms) against the SVD projection: the
@@ -65,12 +67,17 @@ def test_certified_poses_equal_the_sampled_reference(path):
     CERTIFIED[path.stem] = bool(fast.regular(fast.raw_counts(X)[0]).any())
 
 
-def test_the_certificate_applies_to_non_redundant_robots_only():
+def test_the_certificate_applies_where_ranks_are_structural_only():
+    """Independent equations (3-UPU, 6-UPS) and structural redundancy (a planar linkage:
+    its axes stay parallel at any joint values) are certified; redundancy that holds only
+    where the loops close (Bennett, the Delta's parallelograms closed by loop joints, the
+    4-PUU's universal loop joints) is not: the nearby poses decide there."""
     if len(CERTIFIED) < len(ROBOTS):
         pytest.skip("needs the per-robot runs above")
-    assert CERTIFIED["three_upu"] and CERTIFIED["gough_stewart"]
-    for redundant in ("delta", "bennett", "planar_four_bar", "four_puu_generic"):
-        assert not CERTIFIED[redundant], redundant
+    for name in ("three_upu", "gough_stewart", "planar_four_bar", "planar_3rrr"):
+        assert CERTIFIED[name], name
+    for name in ("delta", "bennett", "four_puu_generic", "sarrus"):
+        assert not CERTIFIED[name], name
 
 
 @pytest.mark.parametrize("path", ROBOTS, ids=[p.stem for p in ROBOTS])

@@ -574,3 +574,23 @@ def test_block_scan_with_located_rows_resumes_on_two_processes(tmp_path, capsys)
         assert main(["scan", str(robot("three_upu")), *grid, "--out", str(part), "--resume", "--jobs", jobs]) == 0
         assert part.read_bytes() == full.read_bytes()
         assert capsys.readouterr().out.replace(str(part), "") == said.replace(str(full), "")
+
+
+def test_block_formatter_columns_of_few_values_are_exact():
+    """Grid and held columns (few distinct values, formatted once per value) give the same
+    bytes as per-row CSV, with -0 kept apart from 0 and every NaN written as nan."""
+    import numpy as np
+
+    from cdof.scan_files import format_block
+
+    rng = np.random.default_rng(3)
+    values = np.array([-0.0, 0.0, np.nan, -np.nan, 0.1, 1 / 3, -0.05, 5e-324, np.inf])
+    few = values[rng.integers(0, len(values), 400)]
+    grid = np.repeat(np.linspace(-0.05, 0.05, 20), 20)
+    cols = [few, np.stack([grid, grid[::-1]], axis=1), rng.standard_normal(400), few[::-1].copy()]
+    text = format_block(cols)
+    assert text == _oracle_csv(cols)
+    back = list(csv.reader(io.StringIO(text, newline="")))
+    for r, want in zip(back, few):
+        got = float(r[0])
+        assert (np.isnan(got) and np.isnan(want)) or (got == want and np.signbit(got) == np.signbit(want))

@@ -444,12 +444,16 @@ def rank_bounds(plan: CountPlan, counts: BatchCounts, rtol: float) -> dict[str, 
     return out
 
 
-def at_rank_bounds(plan: CountPlan, counts: BatchCounts, rtol: float) -> np.ndarray:
+def at_rank_bounds(plan: CountPlan, counts: BatchCounts, rtol: float,
+                   largest: "dict[str, int] | None" = None) -> np.ndarray:
     """(B,) True where every spectrum of ``counts`` has its largest possible rank
-    (:func:`rank_bounds`): the ranks cannot change near the pose."""
+    (:func:`rank_bounds`, or the smaller bound ``largest[key]`` when given: the largest
+    rank the matrix has at any joint values): the ranks cannot change near the pose."""
     B = counts.mobility.shape[0]
     ok = np.ones(B, dtype=bool)
     for key, bound in rank_bounds(plan, counts, rtol).items():
+        if largest is not None and key in largest:
+            bound = np.minimum(bound, largest[key])
         ok &= ranks_of(counts.spectra[key], rtol) == bound
     return ok
 

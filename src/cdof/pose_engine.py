@@ -41,6 +41,22 @@ from .topology import MechanismGraph
 
 #: Seed of the random tangent combinations (fixed: the nearby poses depend on the pose only).
 NEARBY_SEED = 2006
+#: Seed of the random joint values behind :meth:`PoseEngine.ambient_ranks`.
+AMBIENT_SEED = 2007
+
+
+@dataclass(frozen=True)
+class AmbientRanks:
+    """The largest rank of every matrix of the analysis over all joint values (assembled
+    or not), read at random joint values: the bounds of the regular-pose certificate.
+
+    Attributes:
+        closure_jacobian: rank of the closure equations' Jacobian d residual / d x (nv columns).
+        spectra: per end-effector, spectrum name -> rank of that matrix.
+    """
+
+    closure_jacobian: int
+    spectra: tuple[dict[str, int], ...]
 
 
 @dataclass(frozen=True)
@@ -294,6 +310,7 @@ class PoseEngine:
         self.unit = np.where(self.layout.prismatic[1:], self.closure_length_m, 1.0)
         self.limits = JointLimits(lo, hi, self.unit, ~self.layout.prismatic[1:])
         self._coef: np.ndarray | None = None
+        self._ambient: AmbientRanks | None = None
         self.certify = certify
         self.tangent_method = tangent_method
 
@@ -359,24 +376,60 @@ class PoseEngine:
         vt, rank, Jd = tangents.svd()
         return vt, rank, Jd, tangents.closed
 
+    def ambient_ranks(self) -> AmbientRanks:
+        """The largest rank of each matrix over all joint values (computed on first use).
+
+        A matrix whose entries are analytic in the joint values has its largest rank on an
+        open dense set of joint values, so :attr:`Tolerances.ambient_samples` random joint
+        values (angles uniform over a turn, prismatic joints normal with the characteristic
+        length as deviation, a fixed seed) find it; the loops need not close there.
+        """
+        if self._ambient is None:
+            lay = self.layout
+            k = max(1, self.tol.ambient_samples)
+            rng = np.random.default_rng(AMBIENT_SEED)
+            X = np.where(lay.prismatic[1:], rng.standard_normal((k, lay.nv)) * self.closure_length_m,
+                         rng.uniform(-np.pi, np.pi, (k, lay.nv)))
+            st = self.state(X)
+            counts, _, _, _ = self.raw_counts(X, st, free=False)
+            m = int(sum(lay.constraint_rows))
+            rank_J = int(TangentSpaces(self, X, st, "svd").svd()[1].max(initial=0)) if m else 0
+            self._ambient = AmbientRanks(rank_J, tuple(
+                {key: int(ranks_of(spec, self.tol.rank_rtol).max(initial=0)) for key, spec in c.spectra.items()}
+                for c in counts))
+        return self._ambient
+
     def regular(self, counts: list[BatchCounts]) -> np.ndarray:
         """(B,) poses certainly regular without sampling nearby poses.
 
-        Every spectrum has the largest rank its matrix can have
-        (:func:`cdof.batch_analysis.at_rank_bounds`), so no rank changes nearby, and
-        ``F = nv - m`` (``m`` closure equations): the equations are independent there, the
-        closure Jacobian has full rank ``m`` at every nearby joint value, and by the
+        Every spectrum has the largest rank its matrix can have (the bounds of
+        :func:`cdof.batch_analysis.at_rank_bounds`, or the largest rank the matrix has at
+        any joint values, :meth:`ambient_ranks`), and ranks can only rise nearby, so no
+        rank changes nearby; and ``F = nv - r``, ``r`` the largest rank of the closure
+        Jacobian: the Jacobian has that rank at every nearby joint value, and by the
         constant-rank theorem the assembled poses form a manifold of dimension ``F``
-        (the finite mobility is ``F``). Elsewhere the nearby poses decide.
+        (the finite mobility is ``F``). Independent equations (``r = m``, the number of
+        equations) are the common case; redundant ones (a planar linkage, a
+        parallelogram) are certified the same way where their redundancy is structural.
+        A paradoxical pose (a Bennett linkage: its equations drop rank only where the
+        loop closes) is not certified: there the nearby poses decide.
         """
         B = counts[0].mobility.shape[0]
         m = int(sum(self.layout.constraint_rows))
         nv = self.layout.nv
-        ok = np.full(B, m <= nv)
-        ok &= counts[0].mobility == nv - m
+        ok = np.full(B, m <= nv) & (counts[0].mobility == nv - m)
         for plan, c in zip(self.plans, counts):
             if ok.any():
                 ok &= at_rank_bounds(plan, c, self.tol.rank_rtol)
+        if ok.all():
+            return ok
+        amb = self.ambient_ranks()
+        rest = np.nonzero(~ok)[0]
+        sub = counts[0].mobility[rest] == nv - amb.closure_jacobian
+        for plan, c, largest in zip(self.plans, counts, amb.spectra):
+            if sub.any():
+                sub &= at_rank_bounds(plan, _take(c, rest), self.tol.rank_rtol, largest)
+        ok[rest] = sub
         return ok
 
     @staticmethod

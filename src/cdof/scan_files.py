@@ -451,7 +451,8 @@ def format_block(columns: Sequence[np.ndarray]) -> str:
         The records, each ended by ``\n`` ("" for no rows).
 
     One ``%``-format string is applied to each row's values (Python floats and ints
-    from ``tolist``); a text value is quoted once per distinct value.
+    from ``tolist``); a text value is quoted once per distinct value, and a float column
+    with few distinct values (grid and held values) is formatted once per value.
     """
     parts: list[str] = []
     lists: list[list] = []
@@ -469,8 +470,15 @@ def format_block(columns: Sequence[np.ndarray]) -> str:
                 parts.append("%d")
                 lists.append(c.astype(np.int64).tolist() if kind == "b" else c.tolist())
             elif kind == "f":
-                parts.append("%.17g")
-                lists.append(c.astype(float).tolist())
+                f = np.ascontiguousarray(c, dtype=float)
+                distinct, which = np.unique(f.view(np.int64), return_inverse=True)  # bit patterns: -0 is not 0
+                if 4 * distinct.size <= f.size:  # a grid or held column: format each value once
+                    formatted = np.array(["%.17g" % v for v in distinct.view(np.float64).tolist()], dtype=object)
+                    parts.append("%s")
+                    lists.append(formatted[which.reshape(-1)].tolist())
+                else:
+                    parts.append("%.17g")
+                    lists.append(f.tolist())
             else:
                 cache: dict[str, str] = {}
                 texts = []
@@ -585,8 +593,8 @@ def prepare_output(path: str | os.PathLike, identity: ScanIdentity, *, resume: b
     check_not_input(out, "--out", spec, loops_path)
     if not os.path.exists(out):
         return None
-    if os.path.getsize(out) == 0:
-        return None
+    if os.path.getsize(out) == 0 or (force and not resume):
+        return None  # nothing to keep: the file is not read (a large old scan costs nothing)
     existing = read_scan(out)
     if resume:
         if existing.identity is None:

@@ -66,6 +66,9 @@ class Tolerances:
         nearby_iterations: Gauss-Newton iterations when re-closing a nearby move (a move
             that snaps back converges only linearly, halving its distance each time).
         nearby_samples: number of random tangent moves behind the generic ranks.
+        ambient_samples: number of random joint values (assembled or not) whose ranks give
+            each matrix's largest rank, the bound of the regular-pose certificate
+            (:meth:`cdof.pose_engine.PoseEngine.ambient_ranks`).
         moved_fraction: a re-closed move that ends nearer than this fraction of
             ``nearby_step`` to the pose has snapped back (no finite motion that way).
         branch_angle: two nearby poses lie on different branches when the sine of the
@@ -126,6 +129,7 @@ class Tolerances:
     rank_rtol_max: float = 1e-2
     nearby_step: float = 1e-3
     nearby_samples: int = 3
+    ambient_samples: int = 8
     nearby_iterations: int = 40
     moved_fraction: float = 0.05
     branch_angle: float = 0.3
