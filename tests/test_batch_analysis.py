@@ -34,3 +34,51 @@ def test_counts_match_analysis(name, method):
     assert c.uncontrolled[0] == r.actuation.free_after_actuation
     if r.actuation.controlled or len(r.actuation.actuated) == ee.dof:
         assert c.cdof[0] == r.actuation.cdof
+
+
+# Real exports whose legs have loops of their own (knee and ankle linkages), with the
+# end-effectors chosen so that a chain with loops meets the others only at the base
+# and the end-effector: the chains' path with a null-space reduction per chain
+# (:func:`cdof.batch_analysis._null_twists`) against the full per-pose analysis.
+REAL = ROBOTS.parent / "tests" / "data" / "real"
+LOOPED_LEGS = [("gepetto/talos_like/robot.urdf", ("ankle", "ankle_int2_1", "rod_1")),
+               ("gepetto/cassie_like/robot.urdf", None),
+               ("gepetto/digit_like/robot.urdf", ("tarsus_int2_5", "toe_a_1/2", "toe_b_1/2_2")),
+               ("urdf_plus/planar_leg_linkage.urdf", ("shank_driver", "shank_support", "foot"))]
+
+
+@pytest.mark.parametrize("rel,links", LOOPED_LEGS, ids=[r.split("/")[-2] for r, _ in LOOPED_LEGS])
+def test_chains_with_loops_of_their_own_match_analysis(rel, links):
+    from cdof.analysis import analyse
+    from cdof.api import load
+    from cdof.batch_analysis import _chains_cover_everything
+
+    path = REAL / rel
+    loaded = load(path)
+    mech = loaded.mechanism
+    if links is None:  # every third body
+        bodies: dict[int, str] = {}
+        for n, b in mech.link_body.items():
+            if b:
+                bodies.setdefault(b, n)
+        links = tuple(bodies[b] for b in sorted(bodies)[2::3])
+    graph = mechanism_graph(mech)
+    tried = 0
+    for link in links:
+        a = analysed(path, end_effectors=[link], actuated=[])
+        # the per-pose screw analysis alone (check_generic=False: no engine number in it)
+        r = analyse(mech, a.q, [link], [], check_generic=False)
+        ee = r.end_effectors[0]
+        update_kinematics(mech, a.q)
+        plan = count_plan(graph, mech.n_lambda, mech.link_body[link], [], screw_scale(mech))
+        if not (_chains_cover_everything(plan) and any(ch.n_cycles for ch in plan.chains)):
+            continue
+        tried += 1
+        lay = tree_layout(mech)
+        x = joint_values_from_q(mech, a.q)[None, :]
+        c = batch_counts(plan, edge_screws(lay, forward(lay, x)), 1e-6)
+        assert any(k.endswith("_closure") for k in c.spectra)  # the reduction was used
+        assert c.mobility[0] == r.mobility, link
+        assert c.ee_dof[0] == ee.dof and c.constraint_rank[0] == ee.constraint_rank, link
+        assert c.chain_ranks[0].tolist() == [ch.twist_rank for ch in ee.chains], link
+    assert tried, "no end-effector gave chains with loops of their own"

@@ -174,8 +174,6 @@ def _chains_cover_everything(plan: CountPlan) -> bool:
     if plan.whole.couplings:
         return False
     for ch in plan.chains:
-        if ch.n_cycles:
-            return False
         covered |= set(ch.edges)
     return covered == set(plan.whole.edges) and bool(plan.chains)
 
@@ -264,9 +262,46 @@ def _free_from_union(vecs: np.ndarray, d: np.ndarray) -> np.ndarray:
     return out
 
 
+def _null_twists(S_cols: np.ndarray, cycle_signs: np.ndarray, T: np.ndarray, rtol: float):
+    """The twists a chain with loops of its own allows: its path rows ``T`` (B, k, 6)
+    combined over the null space of its closure equations.
+
+    ``S_cols`` (B, k, 6) are the chain's scaled edge screws and ``cycle_signs`` (c, k) its
+    cycles' signs, in the order of ``T``'s rows. The closure equations ``A`` (B, 6c, k)
+    are decomposed by an SVD; their null vectors (the last ``k - rank`` right singular
+    vectors, orthonormal) combine the rows of ``T``; the other rows are zero.
+
+    Returns (relative singular values of ``A`` (B, min(6c, k)), twist rows (B, k, 6),
+    null-space dimension f (B,)).
+
+    Example (a square planar 4R loop of unit screws, a parallelogram: rank 3, one null
+    motion; the coupler, reached through joints 0 and 1, translates along y):
+        >>> s = np.array([[[0, 0, 1, y, -x, 0] for x, y in ((0, 0), (1, 0), (1, 1), (0, 1))]], float)
+        >>> T = s * np.array([1.0, 1, 0, 0])[None, :, None]
+        >>> rel, rows, f = _null_twists(s, np.array([[1.0, 1, 1, 1]]), T, 1e-8)
+        >>> t = rows[0][np.abs(rows[0]).sum(axis=1) > 1e-12]
+        >>> int(f[0]), len(t), np.abs(np.round(t[0] / np.abs(t[0]).max(), 12)).tolist()
+        (1, 1, [0.0, 0.0, 0.0, 0.0, 1.0, 0.0])
+    """
+    B, k, _ = S_cols.shape
+    if k == 0:
+        return np.zeros((B, 0)), np.zeros((B, 0, 6)), np.zeros(B, dtype=int)
+    A = (S_cols.transpose(0, 2, 1)[:, None, :, :] * cycle_signs[None, :, None, :]).reshape(B, -1, k)
+    _, sv, vt = np.linalg.svd(A, full_matrices=True)
+    top = sv[:, :1]
+    rel = np.where(top > ZERO_FLOOR, sv / np.where(top > 0, top, 1.0), sv)
+    rank = ranks_of(rel, rtol)
+    null = np.arange(k)[None, :] >= rank[:, None]  # (B, k): rows of vt spanning the null space
+    return rel, (vt * null[:, :, None]) @ T, k - rank
+
+
 def _chain_counts(plan: CountPlan, S: np.ndarray, rtol: float, free: bool = True) -> BatchCounts:
-    """Counts from the chains' own twist systems, for chains without loops of their own
-    that together make the whole mechanism: two 6 x 6 eigenproblems per chain."""
+    """Counts from the chains' own twist systems, for chains that meet only at the base
+    and the end-effector and together make the whole mechanism: two 6 x 6 eigenproblems
+    per chain without loops of its own; a chain with loops of its own (a Delta leg's
+    parallelogram) first gives its twists over the null space of its closure equations
+    (:func:`_null_twists`), and its internal motions are that null space's dimension
+    less its twist rank."""
     B = S.shape[0]
     locked = set(plan.locked)
     spectra: dict[str, np.ndarray] = {}
@@ -281,17 +316,27 @@ def _chain_counts(plan: CountPlan, S: np.ndarray, rtol: float, free: bool = True
         order = np.concatenate([np.nonzero(keep)[0], np.nonzero(~keep)[0]])  # unlocked rows first
         T = S[:, ch.cols[order]] * signs[order][None, :, None]  # (B, k, 6)
         kl = int(keep.sum())
-        Q = None
-        if 0 < kl < 6 and len(order) <= 6:  # one QR for the chain and its locked version
-            TP = np.concatenate([T[..., 3:], T[..., :3]], axis=-1)
-            Q, _ = np.linalg.qr(TP.transpose(0, 2, 1), mode="complete")
-        rel, basis, r = _reciprocal_rows(T, rtol, Q)
-        rel_l, basis_l, r_l = _reciprocal_rows(T[:, :kl], rtol, Q)
+        k = len(ch.cols)
+        if ch.n_cycles:  # loops of its own: twists over the closure's null space, then as any chain
+            S_cols = S[:, ch.cols[order]]
+            signs_c = ch.cycle_signs[:, order]
+            rel_c, T_null, k = _null_twists(S_cols, signs_c, T, rtol)
+            rel_cl, T_null_l, kl = _null_twists(S_cols[:, :kl], signs_c[:, :kl], T[:, :kl], rtol)
+            spectra[f"chain{i}_closure"] = rel_c
+            spectra[f"chain{i}_closure_locked"] = rel_cl
+            rel, basis, r = _null_svd(np.concatenate([T_null[..., 3:], T_null[..., :3]], axis=-1), rtol)
+            rel_l, basis_l, r_l = _null_svd(np.concatenate([T_null_l[..., 3:], T_null_l[..., :3]], axis=-1), rtol)
+        else:
+            Q = None
+            if 0 < kl < 6 and len(order) <= 6:  # one QR for the chain and its locked version
+                TP = np.concatenate([T[..., 3:], T[..., :3]], axis=-1)
+                Q, _ = np.linalg.qr(TP.transpose(0, 2, 1), mode="complete")
+            rel, basis, r = _reciprocal_rows(T, rtol, Q)
+            rel_l, basis_l, r_l = _reciprocal_rows(T[:, :kl], rtol, Q)
         spectra[f"chain{i}"] = rel
         spectra[f"chain{i}_locked"] = rel_l
         bases.append(basis)
         bases_l.append(basis_l)
-        k = len(ch.cols)
         chain_ranks[:, i] = r
         internal += k - r
         internal_l += kl - r_l
@@ -338,9 +383,11 @@ def batch_counts(plan: CountPlan, S_world: np.ndarray, rtol: float, method: str 
     velocity rows (:func:`cdof.batch_kinematics.coupling_velocity_rows`), needed when
     the mechanism has couplings (they take the nullity path).
 
-    Chains without loops of their own that make up the whole mechanism take the
-    fast path (two 6 x 6 eigenproblems per chain: time grows linearly with the
-    number of legs); any other topology the general nullity path. ``free``: also the
+    Chains that meet only at the base and the end-effector and make up the whole
+    mechanism take the fast path (two 6 x 6 eigenproblems per chain, and an SVD of its
+    own closure equations for a chain with loops of its own: time grows linearly with
+    the number of legs); any other topology (couplings, chains joined elsewhere) the
+    general nullity path. ``free``: also the
     free end-effector twists (:attr:`BatchCounts.free_twists`; None without).
     """
     S, norms = scaled_rows(S_world, scale if scale is not None else plan.scale, with_norms=True)
@@ -405,7 +452,8 @@ def rank_bounds(plan: CountPlan, counts: BatchCounts, rtol: float) -> dict[str, 
 
     The rank of a matrix can only rise nearby (lower semicontinuity), never above its
     number of rows or columns. The chains' reciprocal screws: chain ``i`` with ``k``
-    columns has rank at most ``min(k, 6)``; where every chain has that rank, each gives
+    columns has rank at most ``min(k, 6)`` (with loops of its own, ``k`` is the dimension
+    of its closure's null space, constant nearby where the closure has its bound); where every chain has that rank, each gives
     ``6 - k`` reciprocal screws near the pose, and their union at most
     ``min(6, sum(6 - k))``. A pose where every spectrum reaches its bound therefore has
     the same ranks at every nearby pose: it is regular, with no need to sample nearby
@@ -430,10 +478,13 @@ def rank_bounds(plan: CountPlan, counts: BatchCounts, rtol: float) -> dict[str, 
         total = np.zeros(B, dtype=int)
         total_l = np.zeros(B, dtype=int)
         for i, ch in enumerate(plan.chains):
-            k = len(ch.cols)
-            kl = sum(1 for c in ch.cols if c not in locked)
-            out[f"chain{i}"] = np.full(B, min(k, 6))
-            out[f"chain{i}_locked"] = np.full(B, min(kl, 6))
+            k = np.full(B, len(ch.cols))
+            kl = np.full(B, sum(1 for c in ch.cols if c not in locked))
+            if f"chain{i}_closure" in counts.spectra:  # loops of its own: the motions its closure leaves
+                k = k - ranks_of(counts.spectra[f"chain{i}_closure"], rtol)
+                kl = kl - ranks_of(counts.spectra[f"chain{i}_closure_locked"], rtol)
+            out[f"chain{i}"] = np.minimum(k, 6)
+            out[f"chain{i}_locked"] = np.minimum(kl, 6)
             total += 6 - ranks_of(counts.spectra[f"chain{i}"], rtol)
             total_l += 6 - ranks_of(counts.spectra[f"chain{i}_locked"], rtol)
         out["union"] = np.minimum(6, total)
