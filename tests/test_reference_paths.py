@@ -113,3 +113,49 @@ def test_loop_by_loop_projection_equals_the_svd(path):
         err = np.abs(t1 - t2).max(axis=1)
         use = ok1 & clear
         assert (err[use] <= bound[use]).all(), (err[use].max(), bound[use].min())
+
+
+@pytest.mark.parametrize("name", ["delta", "three_upu", "bennett"])
+def test_a_batch_cut_into_pieces_gives_the_same_numbers(name, monkeypatch):
+    """A batch larger than EVALUATE_CHUNK is evaluated piece by piece (bounded memory):
+    every field of the result equals the whole batch evaluated at once (floats to
+    rounding: the small LAPACK and BLAS kernels may round differently with the memory
+    layout of a batch, so every pose's counts are exact, its reals equal to 1e-12 and its
+    re-closed nearby poses to the closure tolerance)."""
+    import dataclasses
+
+    import cdof.pose_engine as pe
+
+    path = next(p for p in ROBOTS if p.stem == name)
+    loaded, X = _poses(path)
+    mech, spec = loaded.mechanism, loaded.spec
+    ees = list(spec.end_effectors) or [next(n for n, b in mech.link_body.items() if b != 0)]
+    whole = PoseEngine(mech, ees, spec.actuated, Tolerances()).evaluate(X)
+    monkeypatch.setattr(pe, "EVALUATE_CHUNK", 3)
+    cut = PoseEngine(mech, ees, spec.actuated, Tolerances()).evaluate(X)
+    assert len(X) > 2 * pe.EVALUATE_CHUNK
+
+    def same(a, b, where):
+        if isinstance(a, np.ndarray) and a.dtype.kind == "f":
+            # a nearby move is re-closed to the closure tolerance: a last-bit difference
+            # can take one Newton step more or fewer
+            near = where.startswith("batch.nearby_x")
+            np.testing.assert_allclose(a, b, rtol=1e-9 if near else 1e-12, atol=1e-11 if near else 1e-15,
+                                       err_msg=where)
+        elif isinstance(a, np.ndarray):
+            assert np.array_equal(a, b), where
+        elif dataclasses.is_dataclass(a):
+            for f in dataclasses.fields(a):
+                same(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+        elif isinstance(a, dict):
+            assert a.keys() == b.keys(), where
+            for k in a:
+                same(a[k], b[k], f"{where}[{k}]")
+        elif isinstance(a, list):
+            assert len(a) == len(b), where
+            for i, (u, v) in enumerate(zip(a, b)):
+                same(u, v, f"{where}[{i}]")
+        else:
+            assert a == b, where
+
+    same(whole, cut, "batch")

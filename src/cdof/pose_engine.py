@@ -21,8 +21,9 @@ the same way whatever the batch size (``check`` is a batch of one):
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -43,6 +44,10 @@ from .topology import MechanismGraph
 NEARBY_SEED = 2006
 #: Seed of the random joint values behind :meth:`PoseEngine.ambient_ranks`.
 AMBIENT_SEED = 2007
+#: Poses evaluated together at most (a larger batch is cut into pieces of this size: the
+#: results are the same, every pose's numbers depend on that pose only, and the memory of
+#: the Jacobians and decompositions stays bounded whatever the batch).
+EVALUATE_CHUNK = 4096
 
 
 @dataclass(frozen=True)
@@ -626,9 +631,16 @@ class PoseEngine:
         random moves are made and the most common value over the moves that moved is
         the generic one (a pose with no moving move keeps its own values).
         """
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        if X.shape[0] > EVALUATE_CHUNK:
+            return concatenate_batches([self._evaluate(X[i:i + EVALUATE_CHUNK], with_actuation_completion)
+                                        for i in range(0, X.shape[0], EVALUATE_CHUNK)])
+        return self._evaluate(X, with_actuation_completion)
+
+    def _evaluate(self, X: np.ndarray, with_actuation_completion: bool) -> PoseBatch:
+        """:meth:`evaluate` of at most :data:`EVALUATE_CHUNK` poses."""
         from .finite_mobility import FiniteMobility, finite_mobility_of
 
-        X = np.atleast_2d(np.asarray(X, dtype=float))
         B, nv = X.shape
         st = self.state(X)
         counts, sc, S, C = self.raw_counts(X, st)
@@ -780,6 +792,39 @@ class PoseEngine:
             for key, spec in h.spectra.items():
                 same &= ranks_of(spec, self.tol.rank_rtol) == ranks_of(t.spectra[key], self.tol.rank_rtol)
         return same
+
+
+def _joined(values: list) -> Any:
+    """Arrays joined along the batch axis, lists concatenated, dicts of arrays key by key,
+    None kept (every piece alike)."""
+    first = values[0]
+    if first is None:
+        return None
+    if isinstance(first, np.ndarray):
+        return np.concatenate(values, axis=0)
+    if isinstance(first, list):
+        return [v for part in values for v in part]
+    if isinstance(first, dict):
+        return {k: _joined([v[k] for v in values]) for k in first}
+    if dataclasses.is_dataclass(first) and not isinstance(first, type):
+        cls: Any = type(first)
+        return cls(**{f.name: (_joined([getattr(v, f.name) for v in values]) if f.name != "link"
+                                       else getattr(first, f.name)) for f in dataclasses.fields(first)})
+    raise TypeError(f"cannot join {type(first).__name__}")
+
+
+def concatenate_batches(parts: Sequence[PoseBatch]) -> PoseBatch:
+    """One :class:`PoseBatch` of the poses of ``parts`` (the same engine), in order.
+
+    Example:
+        >>> a = BatchScale(np.zeros((1, 3)), np.ones(1))
+        >>> _joined([a, BatchScale(np.ones((2, 3)), np.full(2, 2.0))]).length_scale_m.tolist()
+        [1.0, 2.0, 2.0]
+    """
+    fields: dict[str, Any] = {f.name: _joined([getattr(p, f.name) for p in parts]) for f in dataclasses.fields(PoseBatch)
+                              if f.name != "end_effectors"}
+    fields["end_effectors"] = [_joined(list(ees)) for ees in zip(*(p.end_effectors for p in parts))]
+    return PoseBatch(**fields)
 
 
 def _take(c: BatchCounts, rows: np.ndarray) -> BatchCounts:
