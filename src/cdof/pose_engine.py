@@ -516,9 +516,9 @@ class PoseEngine:
         rotation is a pure one), the pattern follows from the counts; otherwise from the
         canonical basis's counts (:func:`cdof.screw_description.pattern_counts`).
         """
-        out = []
         free = counts.free_twists
         B = counts.ee_dof.shape[0]
+        R = T = np.zeros(B, dtype=int)
         if free is not None and B:
             ang = free[:, :, :3]  # rows are orthonormal (unit) scaled twists: compare with 1
             R = np.zeros(B, dtype=int)
@@ -532,21 +532,21 @@ class PoseEngine:
                 R[some] = np.count_nonzero(sv > thr, axis=1)
             R = np.minimum(R, counts.ee_dof)
             T = counts.ee_dof - R
-        mixed: dict[int, list[int]] = {}
-        for b in range(B):
-            M = int(counts.ee_dof[b])
-            if M <= 0 or free is None:
-                out.append("0")
-                continue
-            if R[b] == 0 or T[b] == 3:
-                out.append(pattern_string(int(T[b]), int(R[b]), 0))
-                continue
-            out.append("")
-            mixed.setdefault(M, []).append(b)
-        for M, rows in mixed.items():  # the canonical basis's counts, poses of one M together
-            assert free is not None
-            for b, c in zip(rows, pattern_counts(free[rows, :M], self.tol.rank_rtol, self.tol.pitch_rtol)):
-                out[b] = pattern_string(int(c[0]), int(c[1]), int(c[2]))
+        if free is None or not B:
+            return ["0"] * B
+        M_all = counts.ee_dof
+        # the pattern follows from the counts unless the motions mix rotations and translations
+        simple = (M_all <= 0) | (R == 0) | (T == 3)
+        code = np.where(M_all <= 0, -1, T * 8 + R)
+        names = {int(k): ("0" if k < 0 else pattern_string(int(k) // 8, int(k) % 8, 0))
+                 for k in np.unique(code[simple])}
+        out = [names[k] if ok else "" for k, ok in zip(code.tolist(), simple.tolist())]
+        mixed = np.nonzero(~simple)[0]
+        for M in np.unique(M_all[mixed]):  # the canonical basis's counts, poses of one M together
+            rows = mixed[M_all[mixed] == M]
+            for b, c in zip(rows.tolist(), pattern_counts(free[rows, :M], self.tol.rank_rtol,
+                                                          self.tol.pitch_rtol).tolist()):
+                out[b] = pattern_string(c[0], c[1], c[2])
         return out
 
     def distance_given(self, X: np.ndarray, generic_ranks: list[dict[str, int]]) -> np.ndarray:
