@@ -159,3 +159,31 @@ def test_a_batch_cut_into_pieces_gives_the_same_numbers(name, monkeypatch):
             assert a == b, where
 
     same(whole, cut, "batch")
+
+
+def test_ambient_ranks_without_finite_samples_lower_no_bound(monkeypatch):
+    """Random joint values where the screws are not finite (a coupling's table ending)
+    give no ambient bound: the certificate falls back to the matrices' shapes, and the
+    answers stay those of the sampled reference."""
+    import cdof.pose_engine as pe
+
+    path = next(p for p in ROBOTS if p.stem == "planar_four_bar")
+    loaded, X = _poses(path)
+    mech, spec = loaded.mechanism, loaded.spec
+    ees = list(spec.end_effectors) or [next(n for n, b in mech.link_body.items() if b != 0)]
+    real = pe.edge_screws
+
+    def poisoned(layout, st):
+        S = real(layout, st)
+        if S.shape[0] == Tolerances().ambient_samples:
+            S = S * np.nan
+        return S
+
+    monkeypatch.setattr(pe, "edge_screws", poisoned)
+    eng = PoseEngine(mech, ees, spec.actuated, Tolerances())
+    amb = eng.ambient_ranks()
+    assert amb.spectra == tuple({} for _ in eng.plans)
+    assert amb.closure_jacobian == sum(eng.layout.constraint_rows)
+    monkeypatch.setattr(pe, "edge_screws", real)
+    assert not eng.regular(eng.raw_counts(X)[0]).any()  # planar redundancy: certified only by ambient ranks
+    _compare(eng.evaluate(X), PoseEngine(mech, ees, spec.actuated, Tolerances(), certify=False).evaluate(X))

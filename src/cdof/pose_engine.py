@@ -387,7 +387,9 @@ class PoseEngine:
         A matrix whose entries are analytic in the joint values has its largest rank on an
         open dense set of joint values, so :attr:`Tolerances.ambient_samples` random joint
         values (angles uniform over a turn, prismatic joints normal with the characteristic
-        length as deviation, a fixed seed) find it; the loops need not close there.
+        length as deviation, a fixed seed) find it; the loops need not close there. Joint
+        values where a screw is not finite (a coupling's table ends) are left out; with
+        none left, no bound is lowered (the certificate keeps the matrices' shapes).
         """
         if self._ambient is None:
             lay = self.layout
@@ -395,10 +397,22 @@ class PoseEngine:
             rng = np.random.default_rng(AMBIENT_SEED)
             X = np.where(lay.prismatic[1:], rng.standard_normal((k, lay.nv)) * self.closure_length_m,
                          rng.uniform(-np.pi, np.pi, (k, lay.nv)))
-            st = self.state(X)
-            counts, _, _, _ = self.raw_counts(X, st, free=False)
             m = int(sum(lay.constraint_rows))
-            rank_J = int(TangentSpaces(self, X, st, "svd").svd()[1].max(initial=0)) if m else 0
+            none = AmbientRanks(m, tuple({} for _ in self.plans))  # no bound below the matrices' shapes
+            st = self.state(X)
+            fine = np.isfinite(edge_screws(lay, st)).all(axis=(1, 2))
+            if len(lay.coupling_joint):  # a coupling's table may not extend to any joint value
+                fine &= np.isfinite(coupling_velocity_rows(lay, X)).all(axis=(1, 2))
+            if not fine.any():
+                self._ambient = none
+                return none
+            X, st = X[fine], batch_subset(st, fine)
+            try:
+                counts, _, _, _ = self.raw_counts(X, st, free=False)
+                rank_J = int(TangentSpaces(self, X, st, "svd").svd()[1].max(initial=0)) if m else 0
+            except np.linalg.LinAlgError:
+                self._ambient = none
+                return none
             self._ambient = AmbientRanks(rank_J, tuple(
                 {key: int(ranks_of(spec, self.tol.rank_rtol).max(initial=0)) for key, spec in c.spectra.items()}
                 for c in counts))
