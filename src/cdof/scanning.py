@@ -64,6 +64,12 @@ from .tolerances import Tolerances
 BLOCK_POINTS = 8192
 #: Largest continuation step between anchors [rad, or characteristic lengths].
 ANCHOR_STEP = 0.02
+#: Known points a predictor reads at most (4: up to a cubic through them).
+PREDICTOR_POINTS = 4
+#: A higher-order prediction is used only where its correction to the secant (or linear
+#: interpolation) is at most this fraction of that safe prediction's step (scaled joint
+#: values): where the line bends faster (a fold, a singular pose near) the safe one is used.
+PREDICTOR_BEND = 0.1
 #: Grid lines of at most this many points are walked point by point.
 SEQUENTIAL_LINE_POINTS = 64
 #: Walks from the nominal pose to a point no neighbour reaches, per retry (see
@@ -331,6 +337,49 @@ class GridValues:
         return np.stack([v[i] for v, i in zip(self.axis_values, ii)], axis=-1)
 
 
+def _lagrange_weights(nodes: np.ndarray, t: float) -> np.ndarray:
+    """Weights ``w`` (m,) of the polynomial through the ``m`` points at positions ``nodes``,
+    at ``t``: its value there is ``sum_i w_i y_i``.
+
+    Example:
+        >>> _lagrange_weights(np.array([0.0, -1.0]), 1.0).tolist()  # the secant: 2 y0 - y1
+        [2.0, -1.0]
+    """
+    w = np.ones(len(nodes))
+    for i in range(len(nodes)):
+        for j in range(len(nodes)):
+            if i != j:
+                w[i] *= (t - nodes[j]) / (nodes[i] - nodes[j])
+    return w
+
+
+def _behind(known: np.ndarray, col: int, spacing: int) -> np.ndarray:
+    """The nodes of an extrapolation from column ``col`` onward by ``spacing`` columns:
+    ``col`` then up to ``PREDICTOR_POINTS - 1`` known columns before it, nearest first,
+    about ``spacing`` apart (each within half a spacing of ``col - q * spacing``); where
+    there is none such, the nearest known column before ``col`` (the secant's) alone.
+
+    Example:
+        >>> _behind(np.array([True] * 6), 5, 1).tolist()
+        [5, 4, 3, 2]
+        >>> _behind(np.array([True, False, False, True, False, True]), 5, 1).tolist()
+        [5, 3]
+    """
+    before = np.nonzero(known[:col])[0]
+    nodes = [col]
+    for q in range(1, PREDICTOR_POINTS):
+        cand = before[before < nodes[-1]]
+        if cand.size == 0:
+            break
+        c = int(cand[np.argmin(np.abs(cand - (col - q * spacing)))])
+        if abs(c - (col - q * spacing)) * 2 > spacing:
+            if q == 1:
+                nodes.append(int(cand[-1]))
+            break
+        nodes.append(c)
+    return np.array(nodes)
+
+
 class _Scanner:
     """The state of one scan (mechanism, layout, plan, grid)."""
 
@@ -427,24 +476,93 @@ class _Scanner:
         X[~live], err[~live] = X_from[~live], np.inf
         return X, err
 
-    def solve_lines(self, X0: np.ndarray, ok0: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _joint_units(self) -> np.ndarray:
+        """(nv,) per joint, its unit for comparing joint values: 1 rad, or the characteristic length."""
+        return np.where(self.layout.prismatic[1:], self.scale.length_scale_m, 1.0)
+
+    def _predict(self, Xn: np.ndarray, okn: np.ndarray, pos: np.ndarray, t: float, base: int) -> np.ndarray:
+        """Predicted joint values at line position ``t`` from known closed points of the line.
+
+        Args:
+            Xn: (B, m, nv) the joint values at ``m`` known points (nodes) of each of B lines.
+            okn: (B, m) whether each node closed; node 0 must have.
+            pos: (m,) the nodes' positions along the line (grid steps; the same for every line).
+            t: the position predicted.
+            base: the nodes ``0..base-1`` give the safe predictor: the polynomial through them
+                (2: the secant from the two nearest points, or the linear interpolation of an
+                interval's ends), or node 0 alone where one of them did not close.
+
+        The closed nodes beyond ``base`` (up to cubic: :data:`PREDICTOR_POINTS`) raise the
+        order, line by line, where the correction they make to the safe predictor is at
+        most :data:`PREDICTOR_BEND` times the safe predictor's distance from node 0 (scaled
+        joint values, max-norm): so where the line bends fast (near a fold, a singular
+        pose, a change of branch) the prediction is the safe one.
+
+        Returns:
+            (B, nv) predictions (the held joints are set by the solver).
+        """
+        pred = Xn[:, 0].copy()
+        if base < 2:
+            return pred
+        full = okn[:, :base].all(axis=1)
+        if not full.any():
+            return pred
+        lin = np.einsum("m,bmv->bv", _lagrange_weights(pos[:base], t), Xn[:, :base])
+        pred[full] = lin[full]
+        extra = okn[:, base:] & full[:, None]
+        if extra.shape[1] == 0 or not extra.any():
+            return pred
+        units = self._joint_units()
+        masks, which = np.unique(extra, axis=0, return_inverse=True)
+        which = np.asarray(which).reshape(-1)
+        for g, mask in enumerate(masks):
+            if not mask.any():
+                continue
+            rows = np.nonzero(which == g)[0]
+            nodes = np.concatenate([np.arange(base), base + np.nonzero(mask)[0]])
+            hi = np.einsum("m,bmv->bv", _lagrange_weights(pos[nodes], t), Xn[rows][:, nodes])
+            bend = np.abs((hi - lin[rows]) / units).max(axis=1)
+            reach = np.abs((lin[rows] - Xn[rows, 0]) / units).max(axis=1)
+            take = bend <= PREDICTOR_BEND * reach
+            pred[rows[take]] = hi[take]
+        return pred
+
+    def solve_lines(self, X0: np.ndarray, ok0: np.ndarray, targets: np.ndarray, err0: np.ndarray | None = None,
+                    history: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Close R grid lines of n points together.
 
         Args:
             X0: (R, nv) closed configurations near each line's first point.
             ok0: (R,) whether X0 is usable.
             targets: (R, n, k) held values along each line.
+            err0: (R,) residuals of ``X0`` when they are closed exactly at the first points
+                (held values ``targets[:, 0]``): those are kept, not solved again.
+            history: (X (R, h, nv), err (R, h)) the line's points before its first, nearest
+                first (positions -1, -2, ... in grid steps), already closed: the
+                predictors read them, they are not solved.
+
+        Each point starts from a prediction (:meth:`_predict`): an anchor from up to four
+        known points behind it, about an anchor step apart (the secant of the two nearest,
+        up to cubic where the line bends slowly), a point between anchors from its
+        interval's ends and the nearest known point beyond each (linear interpolation, up
+        to cubic). An anchor that fails is walked to in small steps from the previous one.
 
         Returns:
             (X (R, n, nv), err (R, n)).
         """
         R, n, _ = targets.shape
         nv = self.layout.nv
-        X = np.zeros((R, n, nv))
-        err = np.full((R, n), np.inf)
+        h = 0 if history is None else history[0].shape[1]
+        # the extended line: history (positions -h..-1) then the line; column = position + h
+        X = np.zeros((R, h + n, nv))
+        err = np.full((R, h + n), np.inf)
+        if h:
+            X[:, :h], err[:, :h] = history[0][:, ::-1], history[1][:, ::-1]
+        known = np.zeros(h + n, dtype=bool)
+        known[:h] = True
         step = np.abs(np.diff(targets, axis=1) / self._units()).max(axis=(0, 2)) if n > 1 else np.zeros(0)
         # anchors: consecutive ones at most ANCHOR_STEP apart; a short line is walked
-        # point by point (each from its predecessor: safest near singular poses)
+        # point by point (each from its predecessors: safest near singular poses)
         anchors = [0]
         acc = 0.0
         if n <= SEQUENTIAL_LINE_POINTS:
@@ -460,44 +578,63 @@ class _Scanner:
                     acc = 0.0
         anchors = sorted(set(anchors))
         rows = np.nonzero(ok0)[0]
+        if err0 is not None and rows.size:  # closed there already: kept as they are
+            same = (err0[rows] <= self.closed_rtol) & (X0[rows][:, self.varied_idx] == targets[rows, 0]).all(axis=1)
+            X[rows[same], h], err[rows[same], h] = X0[rows[same]], err0[rows[same]]
+            rows = rows[~same]
         if rows.size:
             x, e = self._solve(X0[rows], targets[rows, 0])
-            X[rows, 0], err[rows, 0] = x, e
+            X[rows, h], err[rows, h] = x, e
+        known[h] = True
         for j, a in enumerate(anchors[1:], start=1):
             prev = anchors[j - 1]
-            okp = err[:, prev] <= self.closed_rtol
-            x0 = X[:, prev].copy()
-            if j >= 2:
-                pp = anchors[j - 2]
-                ok2 = okp & (err[:, pp] <= self.closed_rtol)
-                x0[ok2] += (X[ok2, prev] - X[ok2, pp]) * (a - prev) / (prev - pp)
-            rows = np.nonzero(okp)[0]
-            if rows.size == 0:
-                continue
-            x, e = self._solve(x0[rows], targets[rows, a])
-            bad = e > self.closed_rtol
-            if bad.any():  # retry those lines in small steps from the previous anchor, together
-                b_i = np.nonzero(bad)[0]
-                x[b_i], e[b_i] = self.walk_many(X[rows[b_i], prev], targets[rows[b_i], a])
-            X[rows, a], err[rows, a] = x, e
+            rows = np.nonzero(err[:, h + prev] <= self.closed_rtol)[0]
+            if rows.size:
+                nodes = _behind(known, h + prev, a - prev)
+                x0 = self._predict(X[rows][:, nodes], err[rows][:, nodes] <= self.closed_rtol,
+                                   (nodes - h).astype(float), float(a), 2)
+                x, e = self._solve(x0, targets[rows, a])
+                bad = e > self.closed_rtol
+                if bad.any():  # retry those lines in small steps from the previous anchor, together
+                    b_i = np.nonzero(bad)[0]
+                    x[b_i], e[b_i] = self.walk_many(X[rows[b_i], h + prev], targets[rows[b_i], a])
+                X[rows, h + a], err[rows, h + a] = x, e
+            known[h + a] = True
         # bisection between anchors, every level at once
         intervals = [(anchors[j], anchors[j + 1]) for j in range(len(anchors) - 1) if anchors[j + 1] - anchors[j] > 1]
         while intervals:
-            mids = [(i + j) // 2 for i, j in intervals]
-            I = np.array([i for i, _ in intervals])
-            J = np.array([j for _, j in intervals])
-            Mi = np.array(mids)
+            I = np.array([i for i, _ in intervals]) + h
+            J = np.array([j for _, j in intervals]) + h
+            Mi = (I + J) // 2
+            cols = known.nonzero()[0]
+            Lo = cols[np.maximum(np.searchsorted(cols, I) - 1, 0)]  # nearest known before I (or I itself)
+            Hi = cols[np.minimum(np.searchsorted(cols, J, side="right"), len(cols) - 1)]  # after J (or J)
+            near_lo = (Lo < I) & (I - Lo <= 2 * (J - I))
+            near_hi = (Hi > J) & (Hi - J <= 2 * (J - I))
             okI, okJ = err[:, I] <= self.closed_rtol, err[:, J] <= self.closed_rtol
-            w = ((Mi - I) / (J - I))[None, :, None]
-            pred = np.where((okI & okJ)[..., None], X[:, I] + (X[:, J] - X[:, I]) * w,
-                            np.where(okI[..., None], X[:, I], X[:, J]))
-            use = okI | okJ
-            rr, cc = np.nonzero(use)
+            rr, cc = np.nonzero(okI | okJ)
             if rr.size:
-                x, e = self._solve(pred[rr, cc], targets[rr, Mi[cc]])
+                # nodes: the closed end first (I where it closed), the other end, the outer points
+                first = np.where(okI[rr, cc], I[cc], J[cc])
+                other = np.where(okI[rr, cc], J[cc], I[cc])
+                node_cols = np.stack([first, other, Lo[cc], Hi[cc]], axis=1)
+                okn = err[rr[:, None], node_cols] <= self.closed_rtol
+                okn[:, 1] &= okI[rr, cc] & okJ[rr, cc]  # one end only: start from the closed one
+                okn[:, 2] &= near_lo[cc]
+                okn[:, 3] &= near_hi[cc]
+                # the nodes' positions relative to the midpoint: one pattern per interval shape
+                rel = node_cols - Mi[cc][:, None]
+                pats, which = np.unique(rel, axis=0, return_inverse=True)
+                which = np.asarray(which).reshape(-1)
+                x0 = np.empty((len(rr), nv))
+                for g, pat in enumerate(pats):
+                    sel = np.nonzero(which == g)[0]
+                    x0[sel] = self._predict(X[rr[sel][:, None], node_cols[sel]], okn[sel], pat.astype(float), 0.0, 2)
+                x, e = self._solve(x0, targets[rr, Mi[cc] - h])
                 X[rr, Mi[cc]], err[rr, Mi[cc]] = x, e
+            known[Mi] = True
             intervals = [iv for i, j in intervals for iv in ((i, (i + j) // 2), ((i + j) // 2, j)) if iv[1] - iv[0] > 1]
-        return X, err
+        return X[:, h:], err[:, h:]
 
     def solve_grid(self, flat: np.ndarray, shape: tuple[int, ...], x_start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Close the points ``flat`` (C-ordered sub-grid of ``shape``) from ``x_start``.
@@ -509,11 +646,12 @@ class _Scanner:
         k = self._nearest(self.values[lines[0]], x_start)
         if len(shape) == 1:
             x0, e0 = self.walk(x_start, self.values[grid[k]])
-            X, err = self.solve_lines_from(x0[None], np.array([e0 <= self.closed_rtol]), self.values[grid][None], k)
+            X, err = self.solve_lines_from(x0[None], np.array([e0 <= self.closed_rtol]), self.values[grid][None], k,
+                                           np.array([e0]))
             return X[0], err[0]
         spine = grid[..., k].ravel()
         Xs, es = self.solve_grid(spine, shape[:-1], x_start)
-        X, err = self.solve_lines_from(Xs, es <= self.closed_rtol, self.values[lines], k)
+        X, err = self.solve_lines_from(Xs, es <= self.closed_rtol, self.values[lines], k, es)
         return X.reshape(-1, X.shape[-1]), err.reshape(-1)
 
     def _nearest(self, held: np.ndarray, x: np.ndarray) -> int:
@@ -521,15 +659,18 @@ class _Scanner:
         (in units of :meth:`_units`): where a line's continuation starts."""
         return int(np.argmin(np.linalg.norm((held - x[self.varied_idx]) / self._units(), axis=1)))
 
-    def solve_lines_from(self, X0: np.ndarray, ok0: np.ndarray, targets: np.ndarray, k: int
-                         ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`solve_lines` with ``X0`` closed near column ``k`` of ``targets`` (R, n, k),
-        continued outward both ways (a line whose first point lies off the branch of the
-        start is still followed from the start)."""
-        Xr, er = self.solve_lines(X0, ok0, targets[:, k:])
+    def solve_lines_from(self, X0: np.ndarray, ok0: np.ndarray, targets: np.ndarray, k: int,
+                         err0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`solve_lines` with ``X0`` closed near column ``k`` of ``targets`` (R, n, k)
+        (``err0``: its residuals where it is closed exactly there), continued outward both
+        ways (a line whose first point lies off the branch of the start is still followed
+        from the start), rightward first: the leftward lines' predictors read those points."""
+        Xr, er = self.solve_lines(X0, ok0, targets[:, k:], err0)
         if k == 0:
             return Xr, er
-        Xl, el = self.solve_lines(X0, ok0, targets[:, :k + 1][:, ::-1])
+        # leftward from column k, as closed going right: those points are its history
+        Xl, el = self.solve_lines(Xr[:, 0], er[:, 0] <= self.closed_rtol, targets[:, :k + 1][:, ::-1], er[:, 0],
+                                  history=(Xr[:, 1:], er[:, 1:]))
         return np.concatenate([Xl[:, ::-1][:, :-1], Xr], axis=1), np.concatenate([el[:, ::-1][:, :-1], er], axis=1)
 
     def _neighbours(self, flat: np.ndarray) -> np.ndarray:
@@ -626,8 +767,8 @@ class _Scanner:
             lines = block.reshape(-1, self.shape[-1])
             starts = [self._spine[int(l[k])] for l in lines]
             X0 = np.array([s[0] for s in starts])
-            ok0 = np.array([s[1] <= self.closed_rtol for s in starts])
-            Xl, el = self.solve_lines_from(X0, ok0, self.values[lines], k)
+            e0 = np.array([s[1] for s in starts])
+            Xl, el = self.solve_lines_from(X0, e0 <= self.closed_rtol, self.values[lines], k, e0)
             X, err = Xl.reshape(-1, Xl.shape[-1]), el.reshape(-1)
         n = len(block)
         win.X[-n:], win.err[-n:] = X, err
