@@ -52,7 +52,7 @@ import numpy as np
 from . import scan_files
 from .analysis import engine_for, screw_scale
 from .api import LoadedMechanism, assemble, load
-from .batch_kinematics import joint_values_from_q, solve_closure, tree_layout
+from .batch_kinematics import closure_residual_and_jacobian, forward, joint_values_from_q, solve_closure, tree_layout
 from .errors import InputError, UnknownName
 from .joint_limits import values_outside_limits
 from .kinematics import kinematics_at
@@ -413,6 +413,7 @@ class _Scanner:
                 raise InputError(f"scan: actuated joint '{name}' is not a movable tree joint; it cannot be held")
         self.free = np.array([n not in held for n in movable], dtype=bool)
         self.varied_idx = [movable.index(a.joint) for a in axes]
+        self.determined = self._determined_at(self.x_nominal)
         self.engine = engine_for(mech, [self.ee], spec.actuated, tol, use_limits)
         nominal = self.engine.evaluate(self.x_nominal[None])
         self.modes = ModeBook(keys_of(nominal)[0])
@@ -429,6 +430,21 @@ class _Scanner:
         self.joints = movable
 
     # ---------------------------------------------------------------- closing
+    def _determined_at(self, x: np.ndarray) -> bool:
+        """Whether the held joints fix the free ones near ``x`` (nv,): the closure Jacobian's
+        free columns (scaled: rad, characteristic lengths) have full column rank (relative
+        threshold ``tol.rank_rtol``). Where they do not, the closed configurations of a
+        line form a continuum (a self-motion) and a higher-order predictor would drift along
+        it: the scan then predicts with the secant only (see :meth:`_predict`)."""
+        r, J = closure_residual_and_jacobian(self.layout, forward(self.layout, x[None]), self.scale.length_scale_m)
+        Jf = (J[0] * self._joint_units())[:, self.free]
+        if Jf.shape[1] == 0:
+            return True
+        if Jf.shape[0] < Jf.shape[1]:
+            return False
+        sv = np.linalg.svd(Jf, compute_uv=False)
+        return bool(sv[-1] > self.tol.rank_rtol * max(sv[0], 1e-300))
+
     def _solve(self, x_start: np.ndarray, targets: np.ndarray, dense: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Close the loops at held values ``targets`` (B, k) from ``x_start`` (B, nv)."""
         x = np.array(x_start, dtype=float, copy=True)
@@ -493,7 +509,8 @@ class _Scanner:
                 interval's ends), or node 0 alone where one of them did not close.
 
         The closed nodes beyond ``base`` (up to cubic: :data:`PREDICTOR_POINTS`) raise the
-        order, line by line, where the correction they make to the safe predictor is at
+        order, line by line (where the held joints fix the free ones at the nominal pose:
+        :meth:`_determined_at`), where the correction they make to the safe predictor is at
         most :data:`PREDICTOR_BEND` times the safe predictor's distance from node 0 (scaled
         joint values, max-norm): so where the line bends fast (near a fold, a singular
         pose, a change of branch) the prediction is the safe one.
@@ -504,6 +521,8 @@ class _Scanner:
         pred = Xn[:, 0].copy()
         if base < 2:
             return pred
+        if not self.determined:
+            okn = okn[:, :base]
         full = okn[:, :base].all(axis=1)
         if not full.any():
             return pred
