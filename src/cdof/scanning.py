@@ -64,8 +64,8 @@ from .tolerances import Tolerances
 BLOCK_POINTS = 8192
 #: Largest continuation step between anchors [rad, or characteristic lengths].
 ANCHOR_STEP = 0.02
-#: Known points a predictor reads at most (4: up to a cubic through them).
-PREDICTOR_POINTS = 4
+#: Known points an anchor's predictor reads at most (6: up to a quintic through them).
+PREDICTOR_POINTS = 6
 #: A higher-order prediction is used only where its correction to the secant (or linear
 #: interpolation) is at most this fraction of that safe prediction's step (scaled joint
 #: values): where the line bends faster (a fold, a singular pose near) the safe one is used.
@@ -500,7 +500,8 @@ class _Scanner:
         """Predicted joint values at line position ``t`` from known closed points of the line.
 
         Args:
-            Xn: (B, m, nv) the joint values at ``m`` known points (nodes) of each of B lines.
+            Xn: (B, m, nv) the joint values at ``m`` known points (nodes) of each of B lines,
+                in the order they are taken in (nearest first).
             okn: (B, m) whether each node closed; node 0 must have.
             pos: (m,) the nodes' positions along the line (grid steps; the same for every line).
             t: the position predicted.
@@ -508,12 +509,14 @@ class _Scanner:
                 (2: the secant from the two nearest points, or the linear interpolation of an
                 interval's ends), or node 0 alone where one of them did not close.
 
-        The closed nodes beyond ``base`` (up to cubic: :data:`PREDICTOR_POINTS`) raise the
-        order, line by line (where the held joints fix the free ones at the nominal pose:
-        :meth:`_determined_at`), where the correction they make to the safe predictor is at
-        most :data:`PREDICTOR_BEND` times the safe predictor's distance from node 0 (scaled
-        joint values, max-norm): so where the line bends fast (near a fold, a singular
-        pose, a change of branch) the prediction is the safe one.
+        Each further closed node (taken in order, up to the first that did not close) raises
+        the order by one, line by line, while the corrections stay small: each order's
+        correction to the safe prediction at most :data:`PREDICTOR_BEND` times the safe
+        prediction's distance from node 0, and each order's own change no larger than the
+        previous one's (scaled joint values, max-norm). So where the line bends fast (near
+        a fold, a singular pose, another branch) the prediction stays the safe one. Only
+        where the held joints fix the free ones at the nominal pose (:meth:`_determined_at`):
+        along a self-motion a higher order would drift.
 
         Returns:
             (B, nv) predictions (the held joints are set by the solver).
@@ -521,29 +524,27 @@ class _Scanner:
         pred = Xn[:, 0].copy()
         if base < 2:
             return pred
+        depth = np.cumprod(okn, axis=1).sum(axis=1)  # the leading closed nodes
         if not self.determined:
-            okn = okn[:, :base]
-        full = okn[:, :base].all(axis=1)
-        if not full.any():
-            return pred
-        lin = np.einsum("m,bmv->bv", _lagrange_weights(pos[:base], t), Xn[:, :base])
-        pred[full] = lin[full]
-        extra = okn[:, base:] & full[:, None]
-        if extra.shape[1] == 0 or not extra.any():
+            depth = np.minimum(depth, base)
+        going = depth >= base
+        if not going.any():
             return pred
         units = self._joint_units()
-        masks, which = np.unique(extra, axis=0, return_inverse=True)
-        which = np.asarray(which).reshape(-1)
-        for g, mask in enumerate(masks):
-            if not mask.any():
-                continue
-            rows = np.nonzero(which == g)[0]
-            nodes = np.concatenate([np.arange(base), base + np.nonzero(mask)[0]])
-            hi = np.einsum("m,bmv->bv", _lagrange_weights(pos[nodes], t), Xn[rows][:, nodes])
-            bend = np.abs((hi - lin[rows]) / units).max(axis=1)
-            reach = np.abs((lin[rows] - Xn[rows, 0]) / units).max(axis=1)
-            take = bend <= PREDICTOR_BEND * reach
-            pred[rows[take]] = hi[take]
+        safe = np.einsum("m,bmv->bv", _lagrange_weights(pos[:base], t), Xn[:, :base])
+        pred[going] = safe[going]
+        reach = np.abs((safe - Xn[:, 0]) / units).max(axis=1)
+        last, change = safe, np.full(len(pred), np.inf)
+        for o in range(base, Xn.shape[1]):
+            going &= depth > o
+            if not going.any():
+                break
+            p = np.einsum("m,bmv->bv", _lagrange_weights(pos[:o + 1], t), Xn[:, :o + 1])
+            step = np.abs((p - last) / units).max(axis=1)
+            bend = np.abs((p - safe) / units).max(axis=1)
+            going &= (bend <= PREDICTOR_BEND * reach) & (step <= change)
+            pred[going] = p[going]
+            last, change = p, step
         return pred
 
     def solve_lines(self, X0: np.ndarray, ok0: np.ndarray, targets: np.ndarray, err0: np.ndarray | None = None,
@@ -562,7 +563,7 @@ class _Scanner:
 
         Each point starts from a prediction (:meth:`_predict`): an anchor from up to four
         known points behind it, about an anchor step apart (the secant of the two nearest,
-        up to cubic where the line bends slowly), a point between anchors from its
+        up to quintic from six where the line bends slowly), a point between anchors from its
         interval's ends and the nearest known point beyond each (linear interpolation, up
         to cubic). An anchor that fails is walked to in small steps from the previous one.
 
@@ -641,6 +642,9 @@ class _Scanner:
                 okn[:, 1] &= okI[rr, cc] & okJ[rr, cc]  # one end only: start from the closed one
                 okn[:, 2] &= near_lo[cc]
                 okn[:, 3] &= near_hi[cc]
+                swap = okn[:, 3] & ~okn[:, 2]  # the usable outer point first (the order is raised node by node)
+                node_cols[swap] = node_cols[swap][:, [0, 1, 3, 2]]
+                okn[swap] = okn[swap][:, [0, 1, 3, 2]]
                 # the nodes' positions relative to the midpoint: one pattern per interval shape
                 rel = node_cols - Mi[cc][:, None]
                 pats, which = np.unique(rel, axis=0, return_inverse=True)
