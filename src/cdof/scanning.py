@@ -361,7 +361,7 @@ def _behind(known: np.ndarray, col: int, spacing: int) -> np.ndarray:
 
     Example:
         >>> _behind(np.array([True] * 6), 5, 1).tolist()
-        [5, 4, 3, 2]
+        [5, 4, 3, 2, 1, 0]
         >>> _behind(np.array([True, False, False, True, False, True]), 5, 1).tolist()
         [5, 3]
     """
