@@ -20,8 +20,9 @@ For each scan it counts, by wrapping the closure solver the scanner calls
 * the histogram of the residual at the first evaluation of each solve (the
   predictor's error, log10 of the largest dimensionless closure error);
 
-and, in a separate run without the wrappers, the scan's CPU time
-(``time.process_time``, the least over ``--repeat`` runs: the machine is shared).
+and, in separate runs without the counting wrappers, the scan's CPU time and the
+part of it spent in the scanner's closure solves (``time.process_time``, the least
+over ``--repeat`` runs: the machine is shared).
 """
 
 from __future__ import annotations
@@ -125,14 +126,30 @@ def main(argv=None) -> int:
         with Counter() as c:
             res = scanning.scan(loaded, axes, progress=False)
         P = len(res.closed)
-        cpu = []
+        cpu, closing = [], []
         for _ in range(args.repeat):
-            t0 = time.process_time()
-            scanning.scan(loaded, axes, progress=False)
-            cpu.append(time.process_time() - t0)
+            spent = [0.0]
+            solve = scanning.solve_closure
+
+            def timed(*a, **k):
+                t = time.process_time()
+                try:
+                    return solve(*a, **k)
+                finally:
+                    spent[0] += time.process_time() - t
+            scanning.solve_closure = timed
+            try:
+                t0 = time.process_time()
+                scanning.scan(loaded, axes, progress=False)
+                cpu.append(time.process_time() - t0)
+            finally:
+                scanning.solve_closure = solve
+            closing.append(spent[0])
         print(f"{name}: {' '.join(axes)}: {P} points, {int(res.closed.sum())} closed")
         print(f"  solver calls {c.calls}, points in {c.points_in}, point-forwards {c.forwards} "
-              f"({c.forwards / P:.3f} per grid point), CPU {min(cpu):.2f} s ({1e6 * min(cpu) / P:.1f} us/point)")
+              f"({c.forwards / P:.3f} per grid point)")
+        print(f"  CPU {min(cpu):.2f} s ({1e6 * min(cpu) / P:.1f} us/point), of which in the scanner's closure solves "
+              f"{min(closing):.2f} s ({1e6 * min(closing) / P:.1f} us/point)")
         print(f"  predictor residuals: {c.histogram()}")
     return 0
 
