@@ -5,11 +5,19 @@ joints at every point (every actuated joint held: the varied ones at the grid
 value, the others at their nominal value), by continuation, so that the scan stays
 on the assembly mode of the nominal pose:
 
-* a grid line (along the last varied joint) is walked from its first point through
-  *anchors* no more than :data:`ANCHOR_STEP` apart (in radians, or characteristic
-  lengths for prismatic joints), all grid lines together; the points between
-  anchors are then filled by bisection, each from the interpolation of its two
-  solved neighbours, all at once (numpy batches of the whole level);
+* a grid line (along the last varied joint) is walked from the point nearest the
+  nominal pose outward, rightward then leftward, through *anchors* no more than
+  :data:`ANCHOR_STEP` apart (in radians, or characteristic lengths for prismatic
+  joints; every point of a line of at most :data:`SEQUENTIAL_LINE_POINTS`), all grid
+  lines together; the points between anchors are then filled by bisection, all at
+  once (numpy batches of the whole level);
+* each point's Newton solve starts from a prediction made from the line's closed
+  points: an anchor by extrapolation from up to :data:`PREDICTOR_POINTS` points
+  behind it, a point between anchors by interpolation of its interval's ends and the
+  nearest known point beyond each. The order (secant or linear interpolation, up to
+  quintic) is raised only while each added correction is small against the step
+  (:data:`PREDICTOR_BEND`) and shrinking, so near a fold or a singular pose the
+  prediction is the secant's; with it most points close in one Newton step;
 * the first points of the grid lines (the *spine*) are a grid of one dimension
   less, solved the same way from the nominal pose;
 * points that fail to close are retried from any closed grid neighbour.
