@@ -134,6 +134,27 @@ def test_wide_grid_keeps_the_translational_side():
                 assert abs(p[2]) < 1e-9 and res.operation_mode[i] != 0
 
 
+@pytest.mark.parametrize("n", [41, 401])
+@pytest.mark.parametrize("start", [0.3, -0.3])
+def test_parallelogram_scan_through_its_change_point(tmp_path, n, start):
+    """The 1-2-1-2 parallelogram of tests/test_branch_following.py, scanned across its change
+    point (J0 = 0, where the anti-parallelogram branch crosses) from a nominal pose on the
+    parallelogram branch: every row on that branch (t1 = -t0, t2 = t0, closed-form), on
+    both sides, point by point and with anchors and bisection."""
+    from test_branch_following import parallelogram_urdf, planar_closure
+
+    path = tmp_path / "parallelogram.urdf"
+    path.write_text(parallelogram_urdf())
+    res = scan(load(str(path), None, ["J0"], None), [f"J0=-0.4:0.4:{n}"], at={"J0": start}, end_effector="l1",
+               progress=False)
+    assert res.closed.all()
+    t0 = res.values[:, 0]
+    X = res.joint_values[:, [res.joints.index(j) for j in ("J0", "J1", "J2")]]
+    assert np.abs(X - np.stack([t0, -t0, t0], axis=1)).max() < 1e-9
+    assert max(np.abs(planar_closure(x)).max() for x in X) < 1e-11
+    assert set(res.motion_pattern[np.abs(t0) > 1e-9]) == {"1T"}
+
+
 # ------------------------------------------------------------------ the predictor itself
 @pytest.fixture(scope="module")
 def upu_scanner():
