@@ -20,7 +20,7 @@ import pytest
 
 from cdof import batch_kinematics, scanning
 from cdof.api import load
-from cdof.scanning import PREDICTOR_BEND, ScanAxis, _behind, _lagrange_weights, scan
+from cdof.scanning import ScanAxis, _behind, _lagrange_weights, scan
 from cdof.tolerances import Tolerances
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -185,7 +185,7 @@ def test_predictor_is_exact_on_polynomials(upu_scanner):
 
 def test_predictor_falls_back_to_the_secant_where_the_line_bends(upu_scanner):
     """Nodes approaching a fold (x = sqrt(t_fold - t)): the higher orders' corrections grow
-    past PREDICTOR_BEND of the step, so the prediction is the secant's."""
+    past Tolerances.predictor_bend of the step, so the prediction is the secant's."""
     t_fold = 0.5
 
     def f(t):
@@ -194,7 +194,7 @@ def test_predictor_falls_back_to_the_secant_where_the_line_bends(upu_scanner):
     Xn = _line(f, pos)
     secant = 2 * f(-1.0) - f(-2.0)
     bends = [abs(np.dot(_lagrange_weights(pos[:o], 0.0), [f(t) for t in pos[:o]]) - secant) for o in (3, 4, 5, 6)]
-    assert min(bends) > PREDICTOR_BEND * abs(secant - f(-1.0))  # the guard's case
+    assert min(bends) > Tolerances().predictor_bend * abs(secant - f(-1.0))  # the guard's case
     pred = upu_scanner._predict(Xn, np.ones((1, 6), dtype=bool), pos, 0.0, 2)
     assert pred[0, 0] == pytest.approx(secant, abs=1e-15)
     far = np.arange(-1.0, -7.0, -1.0) - 200.0  # the same curve far from its fold: the quintic

@@ -16,7 +16,7 @@ on the assembly mode of the nominal pose:
   behind it, a point between anchors by interpolation of its interval's ends and the
   nearest known point beyond each. The order (secant or linear interpolation, up to
   quintic) is raised only while each added correction is small against the step
-  (:data:`PREDICTOR_BEND`) and shrinking, so near a fold or a singular pose the
+  (:attr:`Tolerances.predictor_bend`) and shrinking, so near a fold or a singular pose the
   prediction is the secant's; with it most points close in one Newton step;
 * the first points of the grid lines (the *spine*) are a grid of one dimension
   less, solved the same way from the nominal pose;
@@ -74,10 +74,6 @@ BLOCK_POINTS = 8192
 ANCHOR_STEP = 0.02
 #: Known points an anchor's predictor reads at most (6: up to a quintic through them).
 PREDICTOR_POINTS = 6
-#: A higher-order prediction is used only where its correction to the secant (or linear
-#: interpolation) is at most this fraction of that safe prediction's step (scaled joint
-#: values): where the line bends faster (a fold, a singular pose near) the safe one is used.
-PREDICTOR_BEND = 0.1
 #: Grid lines of at most this many points are walked point by point.
 SEQUENTIAL_LINE_POINTS = 64
 #: Walks from the nominal pose to a point no neighbour reaches, per retry (see
@@ -519,7 +515,7 @@ class _Scanner:
 
         Each further closed node (taken in order, up to the first that did not close) raises
         the order by one, line by line, while the corrections stay small: each order's
-        correction to the safe prediction at most :data:`PREDICTOR_BEND` times the safe
+        correction to the safe prediction at most :attr:`Tolerances.predictor_bend` times the safe
         prediction's distance from node 0, and each order's own change no larger than the
         previous one's (scaled joint values, max-norm). So where the line bends fast (near
         a fold, a singular pose, another branch) the prediction stays the safe one. Only
@@ -550,7 +546,7 @@ class _Scanner:
             p = np.einsum("m,bmv->bv", _lagrange_weights(pos[:o + 1], t), Xn[:, :o + 1])
             step = np.abs((p - last) / units).max(axis=1)
             bend = np.abs((p - safe) / units).max(axis=1)
-            going &= (bend <= PREDICTOR_BEND * reach) & (step <= change)
+            going &= (bend <= self.tol.predictor_bend * reach) & (step <= change)
             pred[going] = p[going]
             last, change = p, step
         return pred
@@ -584,7 +580,7 @@ class _Scanner:
         # the extended line: history (positions -h..-1) then the line; column = position + h
         X = np.zeros((R, h + n, nv))
         err = np.full((R, h + n), np.inf)
-        if h:
+        if history is not None and h:
             X[:, :h], err[:, :h] = history[0][:, ::-1], history[1][:, ::-1]
         known = np.zeros(h + n, dtype=bool)
         known[:h] = True

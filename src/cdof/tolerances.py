@@ -66,6 +66,11 @@ class Tolerances:
         nearby_iterations: Gauss-Newton iterations when re-closing a nearby move (a move
             that snaps back converges only linearly, halving its distance each time).
         nearby_samples: number of random tangent moves behind the generic ranks.
+        predictor_bend: a scan's higher-order prediction of a point from the points before
+            it on its line is used only where its correction to the secant (or linear
+            interpolation) is at most this fraction of that safe prediction's step (scaled
+            joint values): where the line bends faster (a fold, a singular pose near) the
+            safe one is used (:mod:`cdof.scanning`).
         ambient_samples: number of random joint values (assembled or not) whose ranks give
             each matrix's largest rank, the bound of the regular-pose certificate
             (:meth:`cdof.pose_engine.PoseEngine.ambient_ranks`).
@@ -129,6 +134,7 @@ class Tolerances:
     rank_rtol_max: float = 1e-2
     nearby_step: float = 1e-3
     nearby_samples: int = 3
+    predictor_bend: float = 0.1
     ambient_samples: int = 8
     nearby_iterations: int = 40
     moved_fraction: float = 0.05
