@@ -10,18 +10,87 @@ configuration. It agrees with :mod:`cdof.kinematics` to rounding (tested).
 Configurations here are *joint values* ``x`` of shape (B, nv): one angle [rad] or
 displacement [m] per movable joint, in Pinocchio's velocity order (a continuous
 joint's angle instead of its (cos, sin) pair).
+
+How the work is laid out (the cost is numpy's per-call overhead and temporaries,
+not arithmetic, so every step is a few large operations):
+
+* the bodies are renumbered *level by level* (all bodies at depth 1, then depth 2...,
+  siblings apart so that a level's parents are consecutive), and the frames are
+  stored joint-major, ``(nj, B, 3, 5)``: rotation, origin and joint axis in the world;
+* each joint's local transform is *linear* in ``(1, sin q, 1 - cos q, d)``, so all of
+  them are one matrix product of those coefficients with a constant table;
+* a level is then one product ``parent frame (3x4) @ local transform (4x5)``, written
+  in place; the loop frames are one more product;
+* the closure Jacobian multiplies each loop type's rate rows
+  (:meth:`cdof.joints.LoopType.closure`, 12 per row) with the twists of the joints
+  the loop depends on, gathered in one indexing operation (:func:`closure_residual_and_jacobian`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from . import joints
-from .joints import cross as _cross
 from .kinematics import kinematics_at, skew
 from .model import Mechanism
+
+#: The twist components ``(v_O ; omega)`` in the order of the rate rows' ``(v ; omega)``
+#: (twists are stored ``(omega ; v_O)``).
+_RATE_COMPONENTS = np.array([3, 4, 5, 0, 1, 2])
+#: Flat positions of a skew matrix's six entries and the components (and signs) that fill them.
+_SKEW_AT, _SKEW_FROM, _SKEW_SIGN = (np.array([1, 2, 3, 5, 6, 7]), np.array([2, 1, 2, 0, 1, 0]),
+                                    np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0]))
+
+
+@dataclass(frozen=True)
+class KernelPlan:
+    """Index and coefficient tables of :func:`forward` and :func:`closure_residual_and_jacobian`.
+
+    Attributes:
+        order: (nj,) the body at each position of the level order (``order[0] = 0``, the base).
+        position: (nj,) each body's position in the level order.
+        vpos: (nv,) each velocity index's twist row (its body's position - 1).
+        table: (nv, 4, 20) per joint (level order), the local transform ``[M | t | a ; 0 0 0 1 0]``
+            (4x5, rows of the parent frame) as the combination with coefficients
+            ``(1, sin q, 1 - cos q, d)`` of four constant matrices.
+        first: positions ``1..first-1`` are the depth-1 joints (their parent is the base).
+        steps: per deeper level, ``(start, stop, parents)``: positions ``start..stop-1`` and
+            their parents' positions, a slice where consecutive, else an index array.
+        twist_table: (nv, 12, 6) per joint, its unit twist ``(omega ; v_O)`` from ``(a ; o a^T)``,
+            its world axis ``a`` and the outer product of its body origin ``o`` with it.
+        revolute, prismatic: (nv,) floats in level order; revolute_only: no prismatic joint.
+        loop_pos: (2 nl,) positions of the predecessor bodies, then of the successor bodies.
+        loop_H: (2 nl, 4, 4) homogeneous loop frames in their bodies.
+        compact: (nl + nc, c) :func:`loop_columns`.
+        gather_full, gather_compact: (nl, 12, nv), (nl, 12, c) flat indices into the twist
+            buffer (B, (nv + 1) * 6) that give each loop's columns of ``(v_O ; omega)`` on its
+            predecessor side, then its successor side, zero where the joint is not on that
+            side's path (:func:`_twist_gather`).
+        coupling_full, coupling_compact: (2, nc) the columns of each coupling's joint and leader.
+        group_rows: per loop group, the residual rows of its loops (a slice when consecutive).
+    """
+
+    order: np.ndarray
+    position: np.ndarray
+    vpos: np.ndarray
+    table: np.ndarray
+    first: int
+    steps: tuple
+    twist_table: np.ndarray
+    revolute: np.ndarray
+    prismatic: np.ndarray
+    revolute_only: bool
+    loop_pos: np.ndarray
+    loop_H: np.ndarray
+    compact: np.ndarray
+    gather_full: np.ndarray
+    gather_compact: np.ndarray
+    coupling_full: np.ndarray
+    coupling_compact: np.ndarray
+    group_rows: tuple
 
 
 @dataclass(frozen=True)
@@ -41,12 +110,15 @@ class TreeLayout:
         loop_offsets: first edge-velocity column of each loop.
         n_lambda: number of edge velocities.
         link_body, link_R, link_p: each link's body and its frame in that body.
-        axis_K, axis_K2: (nj, 3, 3) ``[axis]x`` and its square; levels: joints by tree depth.
+        local_K, local_K2: (nj, 3, 3) ``placement_R [axis]x`` and ``placement_R [axis]x^2``;
+        local_axis: (nj, 3) the axis in the parent frame; levels: joints by tree depth.
         loop_groups: the loops grouped by type (:func:`cdof.joints.type_groups`).
         coupling_joint, coupling_leader: (nc,) joint-value indices of each coupling's two joints.
         coupling_table: (nc, K) polynomial coefficients; coupling_wrap: (nc,) continuous followers;
         coupling_prismatic: (nc,) prismatic followers (their rows are lengths).
         constraint_rows: rows of each constraint, the loops then the couplings.
+        plan: the kernels' index tables (:class:`KernelPlan`).
+        cache: per free set, the Newton solver's set-up (:func:`solve_closure`).
     """
 
     nv: int
@@ -82,6 +154,8 @@ class TreeLayout:
     coupling_wrap: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     coupling_prismatic: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     constraint_rows: tuple[int, ...] = ()
+    plan: KernelPlan | None = field(default=None, repr=False, compare=False)
+    cache: dict = field(default_factory=dict, repr=False, compare=False)
 
 
 def tree_layout(mech: Mechanism) -> TreeLayout:
@@ -129,7 +203,7 @@ def tree_layout(mech: Mechanism) -> TreeLayout:
     cs = mech.couplings
     link_R = {n: np.array(fr[f].placement.rotation) for n, f in mech.link_frame.items()}
     link_p = {n: np.array(fr[f].placement.translation) for n, f in mech.link_frame.items()}
-    return TreeLayout(
+    lay = TreeLayout(
         nv=model.nv, parent=parent, placement_R=PR, placement_p=Pp, axis=axis, prismatic=prismatic,
         ancestors=anc,
         loop_pred_body=np.array([lp.pred_body for lp in loops], dtype=int),
@@ -142,7 +216,8 @@ def tree_layout(mech: Mechanism) -> TreeLayout:
         loop_perp=np.array([lp.perp for lp in loops]).reshape(nl, 3, 2),
         loop_offsets=np.array([lp.lambda_offset for lp in loops], dtype=int),
         n_lambda=mech.n_lambda, link_body=dict(mech.link_body), link_R=link_R, link_p=link_p,
-        levels=tuple(_levels(parent)), local_K=PR @ skew(axis), local_K2=PR @ skew(axis) @ skew(axis), local_axis=np.einsum("nij,nj->ni", PR, axis),
+        levels=tuple(_levels(parent)), local_K=PR @ skew(axis), local_K2=PR @ skew(axis) @ skew(axis),
+        local_axis=np.einsum("nij,nj->ni", PR, axis),
         loop_groups=tuple(joints.type_groups([lp.type for lp in loops])),
         coupling_joint=np.array([c.joint_v for c in cs], dtype=int),
         coupling_leader=np.array([c.leader_v for c in cs], dtype=int),
@@ -151,6 +226,108 @@ def tree_layout(mech: Mechanism) -> TreeLayout:
         coupling_prismatic=np.array([c.joint_prismatic for c in cs], dtype=bool),
         constraint_rows=tuple(lp.kind.rows for lp in loops) + (1,) * len(cs),
     )
+    object.__setattr__(lay, "plan", _kernel_plan(lay))
+    return lay
+
+
+def _levels(parent: np.ndarray) -> list[np.ndarray]:
+    """Joint indices grouped by depth in the tree (parents always in an earlier group)."""
+    depth = np.zeros(len(parent), dtype=int)
+    for i in range(1, len(parent)):
+        depth[i] = depth[parent[i]] + 1
+    return [np.nonzero(depth == d)[0] for d in range(1, depth.max(initial=0) + 1)]
+
+
+#: A level whose parents split into more consecutive runs than this gathers them instead.
+_MAX_RUNS = 3
+
+
+def _kernel_plan(lay: TreeLayout) -> KernelPlan:
+    """The level order, the local-transform table and the Jacobian's gather indices of ``lay``."""
+    nj, nv = len(lay.parent), lay.nv
+    order, position = [0], np.zeros(nj, dtype=int)
+    first, steps = 1, []
+    for d, idx in enumerate(lay.levels):
+        # siblings apart: every parent's first child, then every second child...: parents consecutive
+        rank = {}
+        seen: dict[int, int] = {}
+        for i in idx:
+            rank[int(i)] = seen.get(int(lay.parent[i]), 0)
+            seen[int(lay.parent[i])] = rank[int(i)] + 1
+        level = sorted((int(i) for i in idx), key=lambda i: (rank[i], position[lay.parent[i]], i))
+        start = len(order)
+        for i in level:
+            position[i] = len(order)
+            order.append(i)
+        if d == 0:
+            first = len(order)
+            continue
+        par = [int(position[lay.parent[i]]) for i in level]
+        runs = [0] + [k for k in range(1, len(par)) if par[k] != par[k - 1] + 1] + [len(par)]
+        if len(runs) - 1 <= _MAX_RUNS:
+            for a, b in zip(runs[:-1], runs[1:]):
+                steps.append((start + a, start + b, slice(par[a], par[a] + b - a)))
+        else:
+            steps.append((start, len(order), np.array(par)))
+    order_a = np.array(order, dtype=int)
+    body = order_a[1:]  # level positions 1..nv
+    table = np.zeros((nv, 4, 4, 5))
+    PR, pp, la = lay.placement_R[body], lay.placement_p[body], lay.local_axis[body]
+    table[:, 0, :3, :3] = PR
+    table[:, 0, :3, 3] = pp
+    table[:, 0, :3, 4] = la
+    table[:, 0, 3, 3] = 1.0
+    table[:, 1, :3, :3] = lay.local_K[body]
+    table[:, 2, :3, :3] = lay.local_K2[body]
+    table[:, 3, :3, 3] = la
+    pri = lay.prismatic[body].astype(float)
+    twist_table = np.zeros((nv, 4, 3, 6))  # rows: a, then o_j a_k; columns: omega, v_O
+    i3 = np.arange(3)
+    twist_table[:, 0, i3, i3] = (1.0 - pri)[:, None]
+    twist_table[:, 0, i3, 3 + i3] = pri[:, None]
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):  # (o x a)_i = o_j a_k - o_k a_j
+        twist_table[:, 1 + j, k, 3 + i] = 1.0 - pri
+        twist_table[:, 1 + k, j, 3 + i] = pri - 1.0
+    nl = len(lay.loop_types)
+    loop_H = np.zeros((2 * nl, 4, 4))
+    loop_H[:, :3, :3] = np.concatenate([lay.loop_pred_R, lay.loop_succ_R])
+    loop_H[:, :3, 3] = np.concatenate([lay.loop_pred_p, lay.loop_succ_p])
+    loop_H[:, 3, 3] = 1.0
+    vpos = position[1:] - 1  # velocity index k belongs to body k + 1
+    compact = _loop_columns(lay)
+    full = np.broadcast_to(np.arange(nv), (nl, nv))
+    cj, cl = lay.coupling_joint, lay.coupling_leader
+    ccols = compact[nl:]
+    group_rows = []
+    row0 = np.cumsum((0,) + lay.constraint_rows[:nl])
+    for _, ids in lay.loop_groups:
+        rows = np.concatenate([np.arange(row0[i], row0[i + 1]) for i in ids])
+        consecutive = rows.size and np.array_equal(rows, np.arange(rows[0], rows[0] + rows.size))
+        group_rows.append(slice(int(rows[0]), int(rows[0]) + rows.size) if consecutive else rows)
+    return KernelPlan(
+        order=order_a, position=position, vpos=vpos, table=table.reshape(nv, 4, 20), first=first,
+        steps=tuple(steps), twist_table=twist_table.reshape(nv, 12, 6), revolute=1.0 - pri, prismatic=pri, revolute_only=not pri.any(),
+        loop_pos=position[np.concatenate([lay.loop_pred_body, lay.loop_succ_body])], loop_H=loop_H,
+        compact=compact, gather_full=_twist_gather(lay, full, vpos), gather_compact=_twist_gather(lay, compact[:nl], vpos),
+        coupling_full=np.array([cj, cl], dtype=int).reshape(2, -1),
+        coupling_compact=np.array([np.argmax(ccols == cj[:, None], axis=1), np.argmax(ccols == cl[:, None], axis=1)],
+                                  dtype=int).reshape(2, -1),
+        group_rows=tuple(group_rows))
+
+
+def _twist_gather(lay: TreeLayout, cols: np.ndarray, vpos: np.ndarray) -> np.ndarray:
+    """(nl, 12, c) flat indices into the twist buffer (B, (nv + 1) * 6) of each loop's columns
+    ``cols`` (nl, c) (index ``nv``: padding): rows ``(v_O ; omega)`` of the joints on the
+    predecessor's path, then on the successor's; the zero row ``nv`` elsewhere."""
+    nv = lay.nv
+    anc = np.concatenate([lay.ancestors, np.zeros((len(lay.parent), 1), dtype=bool)], axis=1)
+    row = np.concatenate([vpos, [nv]])[cols]  # (nl, c) twist rows of the columns
+    out = []
+    for bodies in (lay.loop_pred_body, lay.loop_succ_body):
+        on_path = np.take_along_axis(anc[bodies], cols, axis=1)  # (nl, c)
+        r = np.where(on_path, row, nv)
+        out.append(r[:, None, :] * 6 + _RATE_COMPONENTS[None, :, None])
+    return np.concatenate(out, axis=1).reshape(len(cols), 12, cols.shape[1])
 
 
 def joint_values_from_q(mech: Mechanism, q: np.ndarray) -> np.ndarray:
@@ -164,78 +341,118 @@ def q_from_joint_values(mech: Mechanism, x: np.ndarray) -> np.ndarray:
     return mech.with_joint_values(mech.neutral(), dict(zip(mech.movable_joints, map(float, x))))
 
 
-@dataclass
 class BatchState:
     """World data of a batch of configurations.
 
-    Attributes:
-        R, p: (B, nj, 3, 3), (B, nj, 3) body frames in the world [m].
-        twists: (B, nv, 6) unit joint twists ``(omega ; v_O)`` in the world.
+    Attributes (read-only; the first three made on first use):
+        R, p: (B, nj, 3, 3), (B, nj, 3) body frames in the world [m], Pinocchio body order.
+        twists: (B, nv, 6) unit joint twists ``(omega ; v_O)`` in the world, velocity order.
         pred_R, pred_p, succ_R, succ_p: (B, nl, 3, 3), (B, nl, 3) loop frames in the world.
         x: (B, nv) the joint values themselves (for the couplings), or None.
+
+    Internally: ``frames`` (nj, B, 3, 5) rotation, origin and joint axis of every body in
+    the level order of :class:`KernelPlan` (None after :func:`batch_subset` without frames);
+    ``twist_rows`` (B, nv + 1, 6) the twists in level order and a zero row;
+    ``loop_frames`` (B, 2 nl, 3, 4) the predecessor then successor loop frames ``[R | p]``.
     """
 
-    R: np.ndarray
-    p: np.ndarray
-    twists: np.ndarray
-    pred_R: np.ndarray
-    pred_p: np.ndarray
-    succ_R: np.ndarray
-    succ_p: np.ndarray
-    x: np.ndarray | None = None
+    def __init__(self, plan: KernelPlan, frames: np.ndarray | None, twist_rows: np.ndarray,
+                 loop_frames: np.ndarray, x: np.ndarray | None):
+        self.plan, self.frames, self.twist_rows, self.loop_frames, self.x = plan, frames, twist_rows, loop_frames, x
+        self.nl = loop_frames.shape[1] // 2
 
+    @property
+    def size(self) -> int:
+        """Number of configurations B."""
+        return int(self.twist_rows.shape[0])
 
-def _levels(parent: np.ndarray) -> list[np.ndarray]:
-    """Joint indices grouped by depth in the tree (parents always in an earlier group)."""
-    depth = np.zeros(len(parent), dtype=int)
-    for i in range(1, len(parent)):
-        depth[i] = depth[parent[i]] + 1
-    return [np.nonzero(depth == d)[0] for d in range(1, depth.max(initial=0) + 1)]
+    @cached_property
+    def _world_frames(self) -> np.ndarray:
+        if self.frames is None:
+            raise ValueError("BatchState: the body frames were not kept (batch_subset(..., frames=False))")
+        return np.take(self.frames, self.plan.position, axis=0).transpose(1, 0, 2, 3)
+
+    @property
+    def R(self) -> np.ndarray:
+        return self._world_frames[..., :3]
+
+    @property
+    def p(self) -> np.ndarray:
+        return self._world_frames[..., 3]
+
+    @cached_property
+    def twists(self) -> np.ndarray:
+        return np.take(self.twist_rows, self.plan.vpos, axis=1)
+
+    @property
+    def pred_R(self) -> np.ndarray:
+        return self.loop_frames[:, :self.nl, :, :3]
+
+    @property
+    def pred_p(self) -> np.ndarray:
+        return self.loop_frames[:, :self.nl, :, 3]
+
+    @property
+    def succ_R(self) -> np.ndarray:
+        return self.loop_frames[:, self.nl:, :, :3]
+
+    @property
+    def succ_p(self) -> np.ndarray:
+        return self.loop_frames[:, self.nl:, :, 3]
 
 
 def forward(layout: TreeLayout, x: np.ndarray) -> BatchState:
     """Forward kinematics of a batch of joint values ``x`` (B, nv).
 
     Joints at the same depth of the tree are evaluated together, so the Python
-    work grows with the depth of the tree, not with its number of joints; the sines,
-    cosines and joint twists of every joint are computed once, outside that loop.
+    work grows with the depth of the tree, not with its number of joints: per level
+    one stacked product ``[R | p] (3x4) @ [M | t | a ; 0 0 0 1 0] (4x5)`` of the parents'
+    frames with the joints' local transforms, which are all made at once beforehand
+    (:class:`KernelPlan`). A joint's axis in the world, ``R_parent @ a``, comes out of the
+    same product, and with the body origin gives its twist.
     """
+    plan = layout.plan
+    assert plan is not None
     x = np.atleast_2d(np.asarray(x, dtype=float))
-    B = x.shape[0]
-    nj = layout.parent.shape[0]
-    R = np.empty((B, nj, 3, 3))
-    p = np.empty((B, nj, 3))
-    R[:, 0] = np.eye(3)
-    p[:, 0] = 0.0
-    assert layout.local_K is not None and layout.local_K2 is not None and layout.local_axis is not None
-    pri = layout.prismatic[1:].astype(float)  # 1-dof joints: velocity index = joint index - 1
-    rev = 1.0 - pri
-    ang = x * rev
-    sin, one_minus_cos = np.sin(ang)[..., None, None], (1.0 - np.cos(ang))[..., None, None]
-    disp = (x * pri)[..., None]
-    # per joint, its origin and its axis in the parent frame, as the two columns of one product
-    offsets = np.stack([layout.placement_p, layout.local_axis], axis=-1)  # (nj, 3, 2)
-    origin = np.empty((B, layout.nv, 3))
-    a_world = np.empty((B, layout.nv, 3))
-    for idx in layout.levels:
-        k = idx - 1
-        Rpar = R[:, layout.parent[idx]]
-        # placement @ (I + sin K + (1 - cos) K^2), with placement @ K and @ K^2 precomputed
-        R[:, idx] = Rpar @ (layout.placement_R[idx] + sin[:, k] * layout.local_K[idx]
-                            + one_minus_cos[:, k] * layout.local_K2[idx])
-        oa = Rpar @ offsets[idx]  # (B, n, 3, 2)
-        origin[:, k] = p[:, layout.parent[idx]] + oa[..., 0]
-        a_world[:, k] = oa[..., 1]  # the axis is unchanged by the joint's own motion
-        p[:, idx] = origin[:, k] + a_world[:, k] * disp[:, k]
-    tw = np.empty((B, layout.nv, 6))
-    tw[:, :, :3] = a_world * rev[None, :, None]
-    tw[:, :, 3:] = _cross(origin, a_world) * rev[None, :, None] + a_world * pri[None, :, None]
-    pb, sb = layout.loop_pred_body, layout.loop_succ_body
-    pred_R = R[:, pb] @ layout.loop_pred_R
-    pred_p = p[:, pb] + np.einsum("bnij,nj->bni", R[:, pb], layout.loop_pred_p)
-    succ_R = R[:, sb] @ layout.loop_succ_R
-    succ_p = p[:, sb] + np.einsum("bnij,nj->bni", R[:, sb], layout.loop_succ_p)
-    return BatchState(R, p, tw, pred_R, pred_p, succ_R, succ_p, x)
+    B, nv = x.shape[0], layout.nv
+    nj = nv + 1
+    # the coefficients (1, sin q, 1 - cos q, d) of every joint, joint-major in level order
+    xl = np.take(x.T, plan.order[1:] - 1, axis=0)  # (nv, B)
+    C = np.empty((nv, B, 4))
+    C[..., 0] = 1.0
+    if plan.revolute_only:
+        np.sin(xl, out=C[..., 1])
+        np.cos(xl, out=C[..., 2])
+        C[..., 3] = 0.0
+    else:
+        ang = xl * plan.revolute[:, None]
+        np.sin(ang, out=C[..., 1])
+        np.cos(ang, out=C[..., 2])
+        np.multiply(xl, plan.prismatic[:, None], out=C[..., 3])
+    np.subtract(1.0, C[..., 2], out=C[..., 2])
+    H = np.matmul(C, plan.table).reshape(nv, B, 4, 5)  # local transforms, in the parent frames
+    T = np.empty((nj, B, 3, 5))
+    T[0] = _BASE_FRAME
+    T[1:plan.first] = H[:plan.first - 1, :, :3]
+    for start, stop, par in plan.steps:
+        np.matmul(T[par, :, :, :4], H[start - 1:stop - 1], out=T[start:stop])
+    # twists (omega ; v_O): revolute (a ; o x a), prismatic (0 ; a), o the body origin. Both are
+    # linear in (a ; o a^T) (12 numbers): one product with a constant (12, 6) table per joint.
+    a, o = T[1:, :, :, 4], T[1:, :, :, 3]
+    Q = np.empty((nv, B, 4, 3))
+    Q[:, :, 0] = a
+    np.matmul(o[..., :, None], a[..., None, :], out=Q[:, :, 1:])  # o a^T, faster than a broadcast here
+    tw = np.empty((B, nv + 1, 6))  # level order, then a zero row (the Jacobian's padding)
+    tw[:, nv] = 0.0
+    np.matmul(Q.reshape(nv, B, 12), plan.twist_table, out=tw.transpose(1, 0, 2)[:nv])
+    nl2 = len(plan.loop_pos)
+    LF = np.empty((B, nl2, 3, 4))
+    if nl2:
+        np.matmul(T[plan.loop_pos, :, :, :4], plan.loop_H[:, None], out=LF.transpose(1, 0, 2, 3))
+    return BatchState(plan, T, tw, LF, x)
+
+
+_BASE_FRAME = np.concatenate([np.eye(3), np.zeros((3, 2))], axis=1)  # [R | p | a] of the base
 
 
 def loop_motion_screws(layout: TreeLayout, st: BatchState) -> np.ndarray:
@@ -251,30 +468,7 @@ def edge_screws(layout: TreeLayout, st: BatchState) -> np.ndarray:
     return np.concatenate([st.twists, loop_motion_screws(layout, st)], axis=1)
 
 
-def _frame_jacobians(layout: TreeLayout, st: BatchState, bodies: np.ndarray, points: np.ndarray,
-                     cols: np.ndarray | None = None) -> np.ndarray:
-    """Velocities of body points ``points`` (B, n, 3) on ``bodies`` (n,) and angular
-    velocities, world-aligned axes: rows (v_point ; omega).
-
-    Returns (B, n, 6, nv), or (B, n, 6, c) over the columns ``cols`` (n, c) of each
-    point (index ``nv`` = a padding column of zeros).
-    """
-    if cols is None:
-        mask = layout.ancestors[bodies].astype(float)  # (n, nv)
-        tw = st.twists[:, None, :, :]
-    else:
-        anc = np.concatenate([layout.ancestors, np.zeros((layout.ancestors.shape[0], 1), dtype=bool)], axis=1)
-        mask = np.take_along_axis(anc[bodies], cols, axis=1).astype(float)  # (n, c)
-        tw_ext = np.concatenate([st.twists, np.zeros((st.twists.shape[0], 1, 6))], axis=1)
-        tw = tw_ext[:, cols]  # (B, n, c, 6)
-    w = tw[..., :3] * mask[None, :, :, None]
-    v = tw[..., 3:] * mask[None, :, :, None] + _cross(w, points[:, :, None, :])
-    return np.concatenate([v, w], axis=-1).transpose(0, 1, 3, 2)
-
-
-def loop_columns(layout: TreeLayout) -> np.ndarray:
-    """(nl + nc, c) the tree joints each constraint depends on (padded with ``nv``): each
-    loop's ancestors of its two sides, then each coupling's two joints."""
+def _loop_columns(layout: TreeLayout) -> np.ndarray:
     nl = len(layout.loop_types)
     used = [np.nonzero(layout.ancestors[layout.loop_pred_body[i]] | layout.ancestors[layout.loop_succ_body[i]])[0]
             for i in range(nl)]
@@ -283,7 +477,14 @@ def loop_columns(layout: TreeLayout) -> np.ndarray:
     out = np.full((len(used), max(c, 1)), layout.nv, dtype=int)
     for i, u in enumerate(used):
         out[i, :len(u)] = u
+    out.flags.writeable = False
     return out
+
+
+def loop_columns(layout: TreeLayout) -> np.ndarray:
+    """(nl + nc, c) the tree joints each constraint depends on (padded with ``nv``): each
+    loop's ancestors of its two sides, then each coupling's two joints (read-only, made once)."""
+    return layout.plan.compact if layout.plan is not None else _loop_columns(layout)
 
 
 def row_columns(layout: TreeLayout, cols: np.ndarray) -> np.ndarray:
@@ -291,7 +492,7 @@ def row_columns(layout: TreeLayout, cols: np.ndarray) -> np.ndarray:
     nl = len(layout.constraint_rows)
     if not nl:
         return np.zeros((0, cols.shape[1]), dtype=int)
-    return np.concatenate([np.repeat(cols[li:li + 1], m, axis=0) for li, m in enumerate(layout.constraint_rows)])
+    return np.repeat(cols, layout.constraint_rows, axis=0)
 
 
 def coupling_velocity_rows(layout: TreeLayout, x: np.ndarray) -> np.ndarray:
@@ -309,28 +510,26 @@ def coupling_velocity_rows(layout: TreeLayout, x: np.ndarray) -> np.ndarray:
     return out
 
 
-def _coupling_rows(layout: TreeLayout, x: np.ndarray, length_scale_m: float, with_jacobian: bool,
-                   compact: np.ndarray | None):
-    """Coupling residuals (B, nc) and Jacobians (B, nc, nv), or compact (B, nc, c)."""
+def _coupling_rows(layout: TreeLayout, x: np.ndarray, length_scale_m: float, r_out: np.ndarray,
+                   J_out: np.ndarray | None, columns: np.ndarray) -> None:
+    """Coupling residuals into ``r_out`` (B, nc) and, with ``J_out`` (B, nc, c) (zeroed), their
+    Jacobian rows at the columns ``columns`` (2, nc) of each coupling's joint and leader."""
     cj, cl = layout.coupling_joint, layout.coupling_leader
     scale = np.where(layout.coupling_prismatic, length_scale_m, 1.0)
     r, dj, dl = joints.COUPLING.residual_and_slopes(x[:, cj], x[:, cl], layout.coupling_table,
                                                      layout.coupling_wrap, scale)
-    if not with_jacobian:
-        return r, None
-    B, nc = r.shape
-    if compact is None:
-        J = np.zeros((B, nc, layout.nv))
-        rows = np.arange(nc)
-        J[:, rows, cj] += dj
-        J[:, rows, cl] += dl
-        return r, J
-    cols = compact[len(layout.loop_types):]  # (nc, c): sorted joint pair, then padding
-    J = np.zeros((B, nc, cols.shape[1]))
-    rows = np.arange(nc)
-    J[:, rows, np.argmax(cols == cj[:, None], axis=1)] += dj
-    J[:, rows, np.argmax(cols == cl[:, None], axis=1)] += dl
-    return r, J
+    r_out[...] = r
+    if J_out is not None:
+        rows = np.arange(len(cj))
+        J_out[:, rows, columns[0]] += dj
+        J_out[:, rows, columns[1]] += dl
+
+
+def _skew_rows(p: np.ndarray) -> np.ndarray:
+    """(B, n, 3) -> (B, n, 3, 3) cross-product matrices ``[p]x``."""
+    S = np.zeros(p.shape[:-1] + (9,))
+    S[..., _SKEW_AT] = p[..., _SKEW_FROM] * _SKEW_SIGN
+    return S.reshape(p.shape[:-1] + (3, 3))
 
 
 def closure_residual_and_jacobian(layout: TreeLayout, st: BatchState, length_scale_m: float,
@@ -342,34 +541,73 @@ def closure_residual_and_jacobian(layout: TreeLayout, st: BatchState, length_sca
     grouped loop by loop in loop order; loops of one type are evaluated together.
     With ``compact`` (:func:`loop_columns`) the Jacobian is (B, m, c) over each
     constraint's own columns.
+
+    The Jacobian is each type's rate rows ``G`` (B, n, rows, 12) along the loop points'
+    velocities and the loop frames' angular velocities, moved to the joint twists'
+    reference point (the world origin: ``v_p = v_O + omega x p``, so the rows along
+    ``omega`` gain ``- G_v [p]x``), times the twists ``(v_O ; omega)`` of the joints on each
+    side's path (B, n, 12, c), gathered in one step (:class:`KernelPlan`).
     """
+    plan = layout.plan
+    assert plan is not None
     L = length_scale_m
-    B = st.p.shape[0]
+    B = st.size
     nl = len(layout.loop_types)
-    Ja: np.ndarray | None = None
-    Jb: np.ndarray | None = None
+    nc = len(layout.coupling_joint)
+    if compact is None:
+        gather, ncol, ccols = plan.gather_full, layout.nv, plan.coupling_full
+    elif compact is plan.compact or np.array_equal(compact, plan.compact):
+        gather, ncol, ccols = plan.gather_compact, compact.shape[1], plan.coupling_compact
+    else:
+        gather, ncol = _twist_gather(layout, compact[:nl], plan.vpos), compact.shape[1]
+        cc = compact[nl:]
+        ccols = np.array([np.argmax(cc == layout.coupling_joint[:, None], axis=1),
+                          np.argmax(cc == layout.coupling_leader[:, None], axis=1)], dtype=int).reshape(2, -1)
+    groups = joints.closure_groups(layout.loop_groups, st.pred_R, st.pred_p, st.succ_R, st.succ_p, layout.loop_axis,
+                                   layout.loop_axis2, layout.loop_perp, L, with_jacobian)
+    m_loops = int(sum(layout.constraint_rows[:nl]))
+    W = S = None
     if with_jacobian and nl:
-        lc = None if compact is None else compact[:nl]
-        Ja = _frame_jacobians(layout, st, layout.loop_pred_body, st.pred_p, lc)
-        Jb = _frame_jacobians(layout, st, layout.loop_succ_body, st.succ_p, lc)
-    r, J = joints.closure_rows(layout.loop_groups, st.pred_R, st.pred_p, st.succ_R, st.succ_p, Ja, Jb,
-                               layout.loop_axis, layout.loop_axis2, layout.loop_perp, L, with_jacobian)
-    if nl == 0 and with_jacobian:
-        J = np.zeros((B, 0, layout.nv if compact is None else compact.shape[1]))
-    if len(layout.coupling_joint):
+        W = np.take(st.twist_rows.reshape(B, -1), gather, axis=1)  # (B, nl, 12, c)
+        S = _skew_rows(st.loop_frames[..., 3])  # (B, 2 nl, 3, 3)
+    if len(groups) == 1 and nc == 0:  # one loop type and no coupling: no copies
+        _, r_g, G = groups[0]
+        r = r_g.reshape(B, m_loops)
+        if not with_jacobian:
+            return r, None
+        J = _loop_jacobian(G, W, S[:, :nl], S[:, nl:]).reshape(B, m_loops, ncol)
+        return r, J
+    r = np.empty((B, m_loops + nc))
+    J = np.zeros((B, m_loops + nc, ncol)) if with_jacobian else None
+    for (ids, r_g, G), rows in zip(groups, plan.group_rows):
+        r[:, rows] = r_g.reshape(B, -1)
+        if J is not None:
+            sel = slice(None) if len(ids) == nl else ids
+            Jg = _loop_jacobian(G, W[:, sel], S[:, :nl][:, sel], S[:, nl:][:, sel])
+            J[:, rows] = Jg.reshape(B, -1, ncol)
+    if nc:
         if st.x is None:
             raise ValueError("closure_residual_and_jacobian: couplings need the joint values (BatchState.x)")
-        rc, Jc = _coupling_rows(layout, st.x, L, with_jacobian, compact)
-        r = np.concatenate([r, rc], axis=1)
-        if with_jacobian:
-            J = np.concatenate([J, Jc], axis=1)
-    return r, (J if with_jacobian else None)
+        _coupling_rows(layout, st.x, L, r[:, m_loops:], None if J is None else J[:, m_loops:], ccols)
+    return r, J
 
 
-def batch_subset(st: BatchState, rows: np.ndarray) -> BatchState:
-    """The state of the configurations ``rows`` (indices or a (B,) mask) of a batch."""
-    return BatchState(st.R[rows], st.p[rows], st.twists[rows], st.pred_R[rows], st.pred_p[rows],
-                      st.succ_R[rows], st.succ_p[rows], None if st.x is None else st.x[rows])
+def _loop_jacobian(G: np.ndarray, W: np.ndarray, Sa: np.ndarray, Sb: np.ndarray) -> np.ndarray:
+    """Rate rows ``G`` (B, n, k, 12) along ``(va ; wa ; vb ; wb)`` (loop points), the loop
+    points' cross-product matrices ``Sa``, ``Sb`` (B, n, 3, 3) and the gathered twists ``W``
+    (B, n, 12, c) -> the Jacobian rows (B, n, k, c). ``G`` is changed in place."""
+    G[..., 3:6] -= G[..., 0:3] @ Sa
+    G[..., 9:12] -= G[..., 6:9] @ Sb
+    return np.matmul(G, W)
+
+
+def batch_subset(st: BatchState, rows: np.ndarray, frames: bool = True) -> BatchState:
+    """The state of the configurations ``rows`` (indices or a (B,) mask) of a batch.
+
+    ``frames=False`` drops the body frames (``R``, ``p``), which the closure does not read.
+    """
+    return BatchState(st.plan, st.frames[:, rows] if frames and st.frames is not None else None,
+                      st.twist_rows[rows], st.loop_frames[rows], None if st.x is None else st.x[rows])
 
 
 class _ArrowSolver:
@@ -380,44 +618,58 @@ class _ArrowSolver:
     *private* ones (its own leg). Eliminating the private blocks loop by loop (Schur
     complement) gives the same step as the dense normal equations at a cost linear
     in the number of loops. Works on compact Jacobians (see :func:`loop_columns`).
+
+    Loops with the same numbers of rows and private joints are eliminated together:
+    per such group one gather of ``[J_private | J_shared | r]`` (B, G, m, q), one product
+    for its normal equations (B, G, q, q) and one solve for the private block.
+
+    Args:
+        shared: (nS,) the shared free joints (indices among the free joints).
+        groups: per group ``(rows (G, m), columns (G, q), p, private (G, p))``: each loop's
+            rows, its compact columns ``[private | shared | r]`` in the augmented Jacobian
+            (column ``c`` the zero padding, ``c + 1`` the residual), the number of private
+            joints and their indices among the free joints.
+        n: number of free joints.
+        c: compact width (padding column index).
     """
 
-    def __init__(self, shared: np.ndarray, groups: list[tuple], n: int):
-        self.shared, self.groups, self.n = shared, groups, n
+    def __init__(self, shared: np.ndarray, groups: list[tuple], n: int, c: int):
+        self.shared, self.groups, self.n, self.c = shared, groups, n, c
 
     def solve(self, Jc: np.ndarray, r: np.ndarray, damping: float = 1e-12) -> np.ndarray:
         """Solve (J^T J + damping) step = J^T r; ``Jc`` (B, m, c + 1) compact and
         column-scaled, its last column zero (padding); ``damping`` relative to the
         largest squared entry of each J."""
-        B = Jc.shape[0]
+        return self.solve_augmented(np.concatenate([Jc, r[:, :, None]], axis=2), damping)
+
+    def solve_augmented(self, A: np.ndarray, damping: float = 1e-12) -> np.ndarray:
+        """:meth:`solve` on ``A = [Jc | 0 | r]`` (B, m, c + 2), made by the caller in one piece."""
+        B = A.shape[0]
         nS = len(self.shared)
-        HSS = np.zeros((B, nS, nS))
-        gS = np.zeros((B, nS))
-        scale = np.abs(Jc).max(axis=(1, 2))[:, None, None] ** 2
+        scale = np.abs(A[:, :, :self.c]).max(axis=(1, 2)) ** 2 if A.shape[1] else np.zeros(B)
+        damp = damping * scale + 1e-14  # (B,)
+        HS = np.zeros((B, nS + 1, nS + 1))  # [[H_SS, g_S], [g_S^T, .]] after elimination
         parts = []
-        for rows, posS, posP, privfree in self.groups:  # (G, m), (G, nS), (G, p), (G, p)
-            JS = Jc[:, rows[:, :, None], posS[:, None, :]]  # (B, G, m, nS)
-            JP = Jc[:, rows[:, :, None], posP[:, None, :]]  # (B, G, m, p)
-            rk = r[:, rows]
-            HSS = HSS + np.einsum("bgmi,bgmj->bij", JS, JS)
-            gS = gS + np.einsum("bgmi,bgm->bi", JS, rk)
-            p = posP.shape[1]
-            if p == 0:
-                continue
-            Hkk = np.einsum("bgmi,bgmj->bgij", JP, JP) + (damping * scale[:, :, :, None] + 1e-14) * np.eye(p)
-            HkS = np.einsum("bgmi,bgmj->bgij", JP, JS)
-            gk = np.einsum("bgmi,bgm->bgi", JP, rk)
-            K = np.linalg.solve(Hkk, np.concatenate([HkS, gk[..., None]], axis=-1))  # one factorisation
-            KH, Kg = K[..., :-1], K[..., -1]
-            HSS = HSS - np.einsum("bgik,bgij->bkj", HkS, KH)
-            gS = gS - np.einsum("bgik,bgi->bk", HkS, Kg)
-            parts.append((privfree, KH, Kg))
-        HSS = HSS + (damping * scale + 1e-14) * np.eye(nS)
-        dS = np.linalg.solve(HSS, gS[:, :, None])[:, :, 0] if nS else np.zeros((B, 0))
+        for rows, columns, p, private in self.groups:
+            Ag = A[:, rows[:, :, None], columns[:, None, :]]  # (B, G, m, q), q = p + nS + 1
+            N = np.matmul(Ag.swapaxes(-1, -2), Ag)  # (B, G, q, q)
+            if p:
+                Hkk = N[:, :, :p, :p] + damp[:, None, None, None] * np.eye(p)
+                K = np.linalg.solve(Hkk, N[:, :, :p, p:])  # (B, G, p, nS + 1): one factorisation
+                HS += (N[:, :, p:, p:] - np.matmul(N[:, :, :p, p:].swapaxes(-1, -2), K)).sum(axis=1)
+                parts.append((private, K))
+            else:
+                HS += N[:, :, p:, p:].sum(axis=1)
         step = np.zeros((B, self.n))
-        step[:, self.shared] = dS
-        for privfree, KH, Kg in parts:
-            step[:, privfree] = Kg - np.einsum("bgij,bj->bgi", KH, dS)
+        if nS:
+            HSS = HS[:, :nS, :nS] + damp[:, None, None] * np.eye(nS)
+            dS = np.linalg.solve(HSS, HS[:, :nS, nS:])  # (B, nS, 1)
+            step[:, self.shared] = dS[:, :, 0]
+            for private, K in parts:
+                step[:, private] = K[..., nS] - np.matmul(K[..., :nS], dS[:, None])[..., 0]
+        else:
+            for private, K in parts:
+                step[:, private] = K[..., nS]
         return step
 
 
@@ -443,15 +695,55 @@ def arrow_structure(layout: TreeLayout, free: np.ndarray, cols: np.ndarray) -> _
         posS = [pos.get(int(f), c) for f in shared]  # c = the zero padding column
         priv = sorted(f for f in loop_free[li] if count[f] == 1)
         posP = [pos[f] for f in priv]
-        groups.setdefault((m, len(priv)), []).append((np.arange(row0, row0 + m), posS, posP, priv))
+        groups.setdefault((m, len(priv)), []).append((np.arange(row0, row0 + m), posP + posS + [c + 1], priv))
         row0 += m
     out = []
-    for v in groups.values():
+    for (m, p), v in groups.items():
         G = len(v)
-        out.append((np.array([g[0] for g in v]), np.array([g[1] for g in v], dtype=int).reshape(G, len(shared)),
-                    np.array([g[2] for g in v], dtype=int).reshape(G, -1),
-                    np.array([g[3] for g in v], dtype=int).reshape(G, -1)))
-    return _ArrowSolver(shared, out, int(free.sum()))
+        out.append((np.array([g[0] for g in v]).reshape(G, m), np.array([g[1] for g in v], dtype=int).reshape(G, -1),
+                    p, np.array([g[2] for g in v], dtype=int).reshape(G, p)))
+    return _ArrowSolver(shared, out, int(free.sum()), c)
+
+
+@dataclass(frozen=True)
+class _NewtonSetup:
+    """What :func:`solve_closure` needs for one free set, made once per layout (its ``cache``).
+
+    Attributes:
+        n_free: number of free joints; col_scale, limit: (n_free,) their units (L for a
+            prismatic joint) and step limits.
+        entry_scale: (m, c) the unit of each compact Jacobian entry's joint, 0 for held joints
+            and padding.
+        structure: the arrow solver, or None (dense).
+        scatter: (m * c,) flat positions in the dense system ``[r | J_free | dump]`` (m, n_free + 2)
+            of each compact entry (held joints and padding go to the dump column).
+    """
+
+    n_free: int
+    col_scale: np.ndarray
+    limit: np.ndarray
+    entry_scale: np.ndarray
+    structure: _ArrowSolver | None
+    scatter: np.ndarray
+
+
+def _newton_setup(layout: TreeLayout, free: np.ndarray, length_scale_m: float, dense: bool) -> _NewtonSetup:
+    key = (free.tobytes(), float(length_scale_m), bool(dense))
+    hit = layout.cache.get(key)
+    if hit is not None:
+        return hit
+    prism = layout.prismatic[1:]
+    nf = int(free.sum())
+    cols = loop_columns(layout)
+    rc = row_columns(layout, cols)
+    scale_ext = np.concatenate([np.where(prism, length_scale_m, 1.0) * free, [0.0]])  # held joints: 0
+    free_col = np.full(layout.nv + 1, nf + 1)  # the dump column
+    free_col[:-1][free] = 1 + np.arange(nf)
+    scatter = (np.arange(rc.shape[0])[:, None] * (nf + 2) + free_col[rc]).ravel()
+    setup = _NewtonSetup(nf, np.where(prism, length_scale_m, 1.0)[free], np.where(prism[free], length_scale_m, 1.0),
+                         scale_ext[rc], None if dense else arrow_structure(layout, free, cols), scatter)
+    layout.cache[key] = setup
+    return setup
 
 
 def solve_closure(layout: TreeLayout, x0: np.ndarray, free: np.ndarray, length_scale_m: float,
@@ -479,18 +771,15 @@ def solve_closure(layout: TreeLayout, x0: np.ndarray, free: np.ndarray, length_s
     """
     x = np.array(x0, dtype=float, copy=True)
     B = x.shape[0]
-    prism = layout.prismatic[1:]
-    col_scale = np.where(prism, length_scale_m, 1.0)[free]
-    limit = np.where(prism[free], length_scale_m, 1.0)
-    eye = np.eye(int(free.sum()))
+    free = np.asarray(free, dtype=bool)
+    s = _newton_setup(layout, free, length_scale_m, dense)
     cols = loop_columns(layout)
-    structure = None if dense else arrow_structure(layout, free, cols)
-    row_cols = row_columns(layout, cols)
-    scale_ext = np.concatenate([np.where(prism, length_scale_m, 1.0) * free, [0.0]])  # held joints: 0
+    nf, c = s.n_free, cols.shape[1]
     err = np.full(B, np.inf)
     active = np.arange(B)
+    xa = x
     for it in range(max_iterations + 1):
-        st = forward(layout, x[active])
+        st = forward(layout, xa)
         r, _ = closure_residual_and_jacobian(layout, st, length_scale_m, with_jacobian=False)
         if r.shape[1] == 0:
             return x, np.zeros(B)
@@ -499,24 +788,30 @@ def solve_closure(layout: TreeLayout, x0: np.ndarray, free: np.ndarray, length_s
         todo = e > tol
         if not todo.any() or it == max_iterations:
             break
-        active = active[todo]
-        r, Jc = closure_residual_and_jacobian(layout, batch_subset(st, todo), length_scale_m, compact=cols)
-        Jc = Jc * scale_ext[row_cols]
-        if structure is not None:
-            Jc = np.concatenate([Jc, np.zeros(Jc.shape[:2] + (1,))], axis=2)
-            step = -structure.solve(Jc, r) * col_scale
+        if not todo.all():
+            active, xa, st = active[todo], xa[todo], batch_subset(st, todo, frames=False)
+        r, Jc = closure_residual_and_jacobian(layout, st, length_scale_m, compact=cols)
+        b, m = r.shape
+        if s.structure is not None:
+            A = np.empty((b, m, c + 2))  # [J (scaled) | 0 | r]
+            np.multiply(Jc, s.entry_scale, out=A[:, :, :c])
+            A[:, :, c] = 0.0
+            A[:, :, c + 1] = r
+            step = -s.structure.solve_augmented(A) * s.col_scale
         else:
-            J = np.zeros((Jc.shape[0], Jc.shape[1], layout.nv + 1))
-            np.put_along_axis(J, np.broadcast_to(row_cols, Jc.shape), Jc, axis=2)
-            Jf = J[:, :, :-1][:, :, free]
-            g = np.einsum("bmi,bm->bi", Jf, r)
-            H = np.einsum("bmi,bmj->bij", Jf, Jf)
-            damp = 1e-10 * np.trace(H, axis1=1, axis2=2)[:, None, None] + 1e-14
-            step = -np.linalg.solve(H + damp * eye, g[:, :, None])[:, :, 0] * col_scale
+            A = np.zeros((b, m, nf + 2))  # [r | J on the free joints | dump]
+            A[:, :, 0] = r
+            A.reshape(b, -1)[:, s.scatter] = (Jc * s.entry_scale).reshape(b, -1)
+            Af = A[:, :, :nf + 1]
+            N = np.matmul(Af.swapaxes(1, 2), Af)  # [[r.r, g^T], [g, H]]
+            damp = 1e-10 * np.trace(N[:, 1:, 1:], axis1=1, axis2=2) + 1e-14
+            diag = N.reshape(b, -1)[:, nf + 2::nf + 2]  # H's diagonal, a view
+            diag += damp[:, None]
+            step = -np.linalg.solve(N[:, 1:, 1:], N[:, 1:, :1])[:, :, 0] * s.col_scale
         # keep steps moderate: at most 0.3 rad (0.3 length scales) per joint
-        big = np.abs(step / limit).max(axis=1)
+        big = np.abs(step / s.limit).max(axis=1)
         factor = np.minimum(1.0, 0.3 / np.maximum(big, 1e-300))
-        xa = x[active]
+        xa = xa.copy() if xa is x else xa
         xa[:, free] += step * factor[:, None]
         x[active] = xa
     return x, err

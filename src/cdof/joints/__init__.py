@@ -30,7 +30,7 @@ LOOP_TYPES: Mapping[str, LoopType] = {t.name: t for t in (
 CONSTRAINT_TYPES: Mapping[str, object] = {**LOOP_TYPES, COUPLING.name: COUPLING}
 
 __all__ = ["COUPLING", "CONSTRAINT_TYPES", "Coupling", "LOOP_TYPES", "LoopGroup", "LoopType", "Marker", "Part",
-           "closure_rows", "cross", "loop_type", "motion_screws", "polynomial_table", "polyval", "type_groups"]
+           "closure_groups", "closure_rows", "cross", "loop_type", "motion_screws", "polynomial_table", "polyval", "type_groups"]
 
 
 def loop_type(name: str) -> LoopType:
@@ -46,6 +46,30 @@ def type_groups(types: Sequence[str]) -> list[tuple[LoopType, np.ndarray]]:
     return [(LOOP_TYPES[t], np.array(v, dtype=int)) for t, v in groups.items()]
 
 
+def closure_groups(groups, Ra, pa, Rb, pb, axis, axis2, perp, length_scale_m: float, with_jacobian: bool = True
+                   ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:
+    """Residual and rate rows of every loop type, each evaluated once for its loops.
+
+    Args:
+        groups: :func:`type_groups` of the loops.
+        Ra, pa, Rb, pb: (B, nl, 3, 3), (B, nl, 3) loop frames in the world [m].
+        axis, axis2: (nl, 3); perp: (nl, 3, 2), in the loop frames.
+        length_scale_m: L [m].
+
+    Returns:
+        Per group, ``(ids (n,), residual (B, n, rows), G (B, n, rows, 12) or None)``: the
+        rate rows along ``(va ; wa ; vb ; wb)`` of :meth:`LoopType.closure`.
+    """
+    nl = len(axis)
+    out = []
+    for t, ids in groups:
+        sel = slice(None) if len(ids) == nl else ids  # one type for every loop: views, no copies
+        g = LoopGroup(Ra[:, sel], pa[:, sel], Rb[:, sel], pb[:, sel], axis[sel], axis2[sel], perp[sel])
+        r, G = t.closure(g, length_scale_m, with_jacobian)
+        out.append((ids, r, G))
+    return out
+
+
 def closure_rows(groups, Ra, pa, Rb, pb, Ja, Jb, axis, axis2, perp, length_scale_m: float,
                  with_jacobian: bool = True):
     """Residual rows of every loop, in loop order, each type evaluated once for its loops.
@@ -53,7 +77,8 @@ def closure_rows(groups, Ra, pa, Rb, pb, Ja, Jb, axis, axis2, perp, length_scale
     Args:
         groups: :func:`type_groups` of the loops.
         Ra, pa, Rb, pb: (B, nl, 3, 3), (B, nl, 3) loop frames in the world [m].
-        Ja, Jb: (B, nl, 6, c) frame Jacobians (rows (v ; omega), world-aligned), or None.
+        Ja, Jb: (B, nl, 6, c) frame Jacobians (rows (v ; omega), world-aligned, v of the
+            loop point), or None.
         axis, axis2: (nl, 3); perp: (nl, 3, 2), in the loop frames.
         length_scale_m: L [m].
 
@@ -63,14 +88,11 @@ def closure_rows(groups, Ra, pa, Rb, pb, Ja, Jb, axis, axis2, perp, length_scale
     nl = len(axis)
     res: list = [None] * nl
     jac: list = [None] * nl
-    for t, ids in groups:
-        g = LoopGroup(Ra[:, ids], pa[:, ids], Rb[:, ids], pb[:, ids],
-                      Ja[:, ids] if with_jacobian else None, Jb[:, ids] if with_jacobian else None,  # type: ignore[arg-type]
-                      axis[ids], axis2[ids], perp[ids])
-        r, J = t.closure(g, length_scale_m, with_jacobian)
+    for ids, r, G in closure_groups(groups, Ra, pa, Rb, pb, axis, axis2, perp, length_scale_m, with_jacobian):
+        J = G[..., :6] @ Ja[:, ids] + G[..., 6:] @ Jb[:, ids] if G is not None else None
         for k, li in enumerate(ids):
             res[li] = r[:, k]
-            if with_jacobian:
+            if J is not None:
                 jac[li] = J[:, k]
     B = Ra.shape[0]
     if nl == 0:

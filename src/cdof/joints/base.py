@@ -8,9 +8,15 @@ rows. Every function here works on a group of ``n`` loops of one type over a bat
 of ``B`` configurations at once (the single-pose engine is a batch of one):
 
     Ra, Rb  (B, n, 3, 3)      pa, pb  (B, n, 3) [m]
-    Ja, Jb  (B, n, 6, c)      world-aligned frame Jacobians, rows (v of the frame origin ; omega),
-                              over c columns (tree velocities, or a compact subset of them)
     axis, axis2 (n, 3), perp (n, 3, 2)   in the loop frames (see :class:`cdof.model.LoopModel`)
+
+Besides the residual, each type gives its *rate rows* ``G`` (B, n, rows, 12): the
+residual's derivatives along ``(va ; wa ; vb ; wb)``, the world velocities of the two
+loop points and the world angular velocities of the two loop frames. A Jacobian over
+any velocities follows by one product with the frame Jacobians (rows ``(v ; omega)``,
+world-aligned): ``G[..., :6] @ Ja + G[..., 6:] @ Jb`` (:func:`cdof.joints.closure_rows`),
+and the batched engine multiplies ``G`` directly with the joint twists
+(:func:`cdof.batch_kinematics.closure_residual_and_jacobian`), never forming ``Ja``, ``Jb``.
 
 Residual rows are dimensionless: positions divided by the characteristic length
 ``L`` [m], angles in radians.
@@ -23,7 +29,7 @@ from typing import Callable
 
 import numpy as np
 
-from .rotations import jlog3, log3, skew3
+from .rotations import jlog3, log3
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -40,24 +46,19 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class LoopGroup:
-    """World data of ``n`` loops of one type over ``B`` configurations (shapes in the module docstring).
-
-    ``Ja``/``Jb`` are None when only the residual is wanted (then no part reads them).
-    """
+    """World data of ``n`` loops of one type over ``B`` configurations (shapes in the module docstring)."""
 
     Ra: np.ndarray
     pa: np.ndarray
     Rb: np.ndarray
     pb: np.ndarray
-    Ja: np.ndarray
-    Jb: np.ndarray
     axis: np.ndarray
     axis2: np.ndarray
     perp: np.ndarray
 
 
-#: A part: (group, L, with_jacobian) -> (residual (B, n, k), jacobian (B, n, k, c) or None).
-PartFunction = Callable[[LoopGroup, float, bool], tuple]
+#: A part: (group, L, G) -> residual (B, n, k); fills the rate rows G (B, n, k, 12) when not None.
+PartFunction = Callable[[LoopGroup, float, "np.ndarray | None"], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,10 @@ class Part:
         name: what it holds ("point", "line", "plane", "frame", "axis", "perpendicular").
         rows: number of rows.
         is_position: True when the rows are lengths (divided by L), False for angles.
-        evaluate: the :data:`PartFunction`.
+        evaluate: the :data:`PartFunction`. Its rate rows ``G`` (B, n, k, 12), given zeroed,
+            are the residual's derivatives along ``(va ; wa ; vb ; wb)``: the world velocities
+            of the two loop points and the angular velocities of the two loop frames, so
+            ``d residual = G[..., :6] @ (va ; wa) + G[..., 6:] @ (vb ; wb)``.
     """
 
     name: str
@@ -77,72 +81,95 @@ class Part:
     evaluate: PartFunction
 
 
-def _point(g: LoopGroup, L: float, jac: bool):
+def _rotate(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``R @ v`` for R (B, n, 3, 3) and constant vectors v (n, 3) -> (B, n, 3)."""
+    return np.matmul(R, v[:, :, None])[..., 0]
+
+
+def _point(g: LoopGroup, L: float, G: np.ndarray | None) -> np.ndarray:
     """The two loop points coincide: ``(pb - pa) / L`` (3 rows)."""
-    r = (g.pb - g.pa) / L
-    J = (g.Jb[:, :, :3] - g.Ja[:, :, :3]) / L if jac else None
-    return r, J
+    if G is not None:
+        i = np.arange(3)
+        G[:, :, i, i] = -1.0 / L
+        G[:, :, i, 6 + i] = 1.0 / L
+    return (g.pb - g.pa) / L
 
 
-def _in_loop_frame(g: LoopGroup, dirs: np.ndarray, L: float, jac: bool):
-    """Components of ``pb - pa`` along directions ``dirs`` (n, k, 3) fixed in the predecessor's frame."""
+def _in_loop_frame(g: LoopGroup, dirs: np.ndarray, L: float, G: np.ndarray | None) -> np.ndarray:
+    """Components of ``pb - pa`` along directions ``dirs`` (n, 3, k) fixed in the predecessor's frame.
+
+    With ``u = Ra dirs`` (world) and ``d = pb - pa``: ``r = u . d / L``, and since ``u``
+    turns with the predecessor, ``dr = u . (vb - va) / L + (u x d) . wa / L``.
+    """
     d = g.pb - g.pa
-    RaT = np.swapaxes(g.Ra, -1, -2)
-    local = np.einsum("bnij,bnj->bni", RaT, d)
-    r = np.einsum("nki,bni->bnk", dirs, local) / L
-    if not jac:
-        return r, None
-    wa = g.Ja[:, :, 3:]
-    dlocal = RaT @ (g.Jb[:, :, :3] - g.Ja[:, :, :3] + skew3(d) @ wa)
-    return r, np.einsum("nki,bnij->bnkj", dirs, dlocal) / L
+    u = np.swapaxes(np.matmul(g.Ra, dirs), -1, -2)  # (B, n, k, 3) world directions
+    r = np.matmul(u, d[..., None])[..., 0] / L
+    if G is not None:
+        u_L = u / L
+        G[..., 0:3] = -u_L
+        G[..., 3:6] = cross(u_L, d[:, :, None, :])
+        G[..., 6:9] = u_L
+    return r
 
 
-def _line(g: LoopGroup, L: float, jac: bool):
+def _line(g: LoopGroup, L: float, G: np.ndarray | None) -> np.ndarray:
     """The successor's point stays on the axis line: offsets along the two perpendiculars (2 rows)."""
-    return _in_loop_frame(g, np.swapaxes(g.perp, -1, -2), L, jac)
+    return _in_loop_frame(g, g.perp, L, G)
 
 
-def _plane(g: LoopGroup, L: float, jac: bool):
+def _plane(g: LoopGroup, L: float, G: np.ndarray | None) -> np.ndarray:
     """The successor's point stays in the plane normal to the axis (1 row)."""
-    return _in_loop_frame(g, g.axis[:, None, :], L, jac)
+    return _in_loop_frame(g, g.axis[:, :, None], L, G)
 
 
-def _frame(g: LoopGroup, L: float, jac: bool):
-    """Equal orientations: ``log3(Ra^T Rb)`` [rad] (3 rows), well defined up to pi."""
+def _frame(g: LoopGroup, L: float, G: np.ndarray | None) -> np.ndarray:
+    """Equal orientations: ``log3(Ra^T Rb)`` [rad] (3 rows), well defined up to pi.
+
+    The successor-side angular velocity of ``Ra^T Rb`` is ``Rb^T (wb - wa)``, so
+    ``dw = Jlog3 Rb^T (wb - wa)``.
+    """
+    RbT = np.swapaxes(g.Rb, -1, -2)
     Rrel = np.swapaxes(g.Ra, -1, -2) @ g.Rb
     w = log3(Rrel)
-    if not jac:
-        return w, None
-    # right (successor-side) angular velocity of Rrel is Rb^T (wb - wa)
-    dw = np.swapaxes(g.Rb, -1, -2) @ (g.Jb[:, :, 3:] - g.Ja[:, :, 3:])
-    return w, jlog3(Rrel, w) @ dw
+    if G is not None:
+        M = jlog3(Rrel, w) @ RbT
+        G[..., 3:6] = -M
+        G[..., 9:12] = M
+    return w
 
 
-def _axis(g: LoopGroup, L: float, jac: bool):
+def _axis(g: LoopGroup, L: float, G: np.ndarray | None) -> np.ndarray:
     """The axis is the same line direction on both sides: ``aA x aB`` along the two
-    perpendiculars, in the predecessor's frame (2 rows)."""
-    aA = np.einsum("bnij,nj->bni", g.Ra, g.axis)
-    aB = np.einsum("bnij,nj->bni", g.Rb, g.axis)
+    perpendiculars ``uA`` of the predecessor's frame (2 rows).
+
+    ``r_k = uA_k . c`` with ``c = aA x aB``; ``aA`` and ``uA_k`` turn with ``wa``, ``aB`` with ``wb``:
+    ``dr_k = (uA_k x c + aA x (aB x uA_k)) . wa + aB x (uA_k x aA) . wb``, expanded with
+    ``a x (b x u) = b (a . u) - u (a . b)``.
+    """
+    aA = _rotate(g.Ra, g.axis)
+    aB = _rotate(g.Rb, g.axis)
     c = cross(aA, aB)
-    RaT = np.swapaxes(g.Ra, -1, -2)
-    U = np.swapaxes(g.perp, -1, -2)  # (n, 2, 3)
-    r = np.einsum("nki,bni->bnk", U, np.einsum("bnij,bnj->bni", RaT, c))
-    if not jac:
-        return r, None
-    wa, wb = g.Ja[:, :, 3:], g.Jb[:, :, 3:]
-    SA, SB = skew3(aA), skew3(aB)
-    dc = SB @ SA @ wa - SA @ SB @ wb
-    return r, np.einsum("nki,bnij->bnkj", U, RaT @ (dc + skew3(c) @ wa))
+    U = np.swapaxes(np.matmul(g.Ra, g.perp), -1, -2)  # (B, n, 2, 3): uA_k in the world
+    r = np.matmul(U, c[..., None])[..., 0]
+    if G is not None:
+        s = np.einsum("bni,bni->bn", aA, aB)[:, :, None, None]
+        q = np.matmul(U, aA[..., None])  # (B, n, 2, 1): uA_k . aA (zero but for rounding)
+        t = np.matmul(U, aB[..., None])  # uA_k . aB
+        sU = s * U
+        G[..., 3:6] = q * aB[:, :, None, :] - sU + cross(U, c[:, :, None, :])
+        G[..., 9:12] = sU - t * aA[:, :, None, :]
+    return r
 
 
-def _perpendicular(g: LoopGroup, L: float, jac: bool):
-    """The universal's two axes stay perpendicular: ``a1 . a2`` (1 row)."""
-    a1 = np.einsum("bnij,nj->bni", g.Ra, g.axis)
-    a2 = np.einsum("bnij,nj->bni", g.Rb, g.axis2)
-    r = np.einsum("bni,bni->bn", a1, a2)[..., None]
-    if not jac:
-        return r, None
-    return r, np.einsum("bni,bnij->bnj", cross(a1, a2), g.Ja[:, :, 3:] - g.Jb[:, :, 3:])[:, :, None, :]
+def _perpendicular(g: LoopGroup, L: float, G: np.ndarray | None) -> np.ndarray:
+    """The universal's two axes stay perpendicular: ``a1 . a2`` (1 row), ``d(a1 . a2) = (a1 x a2) . (wa - wb)``."""
+    a1 = _rotate(g.Ra, g.axis)
+    a2 = _rotate(g.Rb, g.axis2)
+    if G is not None:
+        n = cross(a1, a2)
+        G[:, :, 0, 3:6] = n
+        G[:, :, 0, 9:12] = -n
+    return np.einsum("bni,bni->bn", a1, a2)[..., None]
 
 
 POINT = Part("point", 3, True, _point)
@@ -207,11 +234,22 @@ class LoopType:
         return tuple(flag for p in self.parts for flag in (p.is_position,) * p.rows)
 
     def closure(self, g: LoopGroup, length_scale_m: float, with_jacobian: bool = True):
-        """Residual (B, n, rows) and Jacobian (B, n, rows, c) (None without ``with_jacobian``)."""
-        out = [p.evaluate(g, length_scale_m, with_jacobian) for p in self.parts]
-        r = np.concatenate([o[0] for o in out], axis=2)
-        J = np.concatenate([o[1] for o in out], axis=2) if with_jacobian else None
-        return r, J
+        """Residual (B, n, rows) and rate rows G (B, n, rows, 12) (None without ``with_jacobian``).
+
+        ``G`` holds the derivatives of the residual along ``(va ; wa ; vb ; wb)``, the world
+        velocities of the two loop points and angular velocities of the two loop frames
+        (see :class:`Part`); a Jacobian over joint velocities is ``G[..., :6] @ Ja + G[..., 6:] @ Jb``.
+        """
+        B, n = g.pa.shape[:2]
+        G = np.zeros((B, n, self.rows, 12)) if with_jacobian else None
+        if len(self.parts) == 1:
+            return self.parts[0].evaluate(g, length_scale_m, G), G
+        r = np.empty((B, n, self.rows))
+        k = 0
+        for p in self.parts:
+            r[:, :, k:k + p.rows] = p.evaluate(g, length_scale_m, None if G is None else G[:, :, k:k + p.rows])
+            k += p.rows
+        return r, G
 
     def motion_screws(self, Ra: np.ndarray, p: np.ndarray, Rb: np.ndarray, axis: np.ndarray,
                       axis2: np.ndarray, perp: np.ndarray) -> np.ndarray:
