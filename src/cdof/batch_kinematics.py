@@ -568,7 +568,7 @@ def closure_residual_and_jacobian(layout: TreeLayout, st: BatchState, length_sca
     m_loops = int(sum(layout.constraint_rows[:nl]))
     W = S = None
     if with_jacobian and nl:
-        W = np.take(st.twist_rows.reshape(B, -1), gather, axis=1)  # (B, nl, 12, c)
+        W = np.take(st.twist_rows.reshape(B, (layout.nv + 1) * 6), gather, axis=1)  # (B, nl, 12, c)
         S = _skew_rows(st.loop_frames[..., 3])  # (B, 2 nl, 3, 3)
     if len(groups) == 1 and nc == 0:  # one loop type and no coupling: no copies
         _, r_g, G = groups[0]
@@ -580,11 +580,11 @@ def closure_residual_and_jacobian(layout: TreeLayout, st: BatchState, length_sca
     r = np.empty((B, m_loops + nc))
     J = np.zeros((B, m_loops + nc, ncol)) if with_jacobian else None
     for (ids, r_g, G), rows in zip(groups, plan.group_rows):
-        r[:, rows] = r_g.reshape(B, -1)
+        r[:, rows] = r_g.reshape(B, r_g.shape[1] * r_g.shape[2])
         if J is not None:
             sel = slice(None) if len(ids) == nl else ids
             Jg = _loop_jacobian(G, W[:, sel], S[:, :nl][:, sel], S[:, nl:][:, sel])
-            J[:, rows] = Jg.reshape(B, -1, ncol)
+            J[:, rows] = Jg.reshape(B, Jg.shape[1] * Jg.shape[2], ncol)
     if nc:
         if st.x is None:
             raise ValueError("closure_residual_and_jacobian: couplings need the joint values (BatchState.x)")
