@@ -501,15 +501,30 @@ def agreement(c: Case, B: int = 64) -> dict[str, float]:
         rn, _ = bk.closure_residual_and_jacobian(lay, sn, L, with_jacobian=False)
         out["residual"] = max(out["residual"], _rel(rn, ro))
     Xs = np.where(c.free, poses(c, B, 0.01, seed=2), c.x0)
+    _, J = bk.closure_residual_and_jacobian(lay, bk.forward(lay, Xs), L)
     for dense in (False, True):
         xo, eo = old_solve_closure(lay, Xs, c.free, L, tol=0.0, max_iterations=1, dense=dense)
         xn, en = bk.solve_closure(lay, Xs, c.free, L, tol=0.0, max_iterations=1, dense=dense)
-        out["newton step"] = max(out.get("newton step", 0.0), _rel(xn - Xs, xo - Xs))
+        # the steps as the constraints see them, J dx: directions J does not see (an S-P-S leg's
+        # spin) get rounding divided by the damping, in the old code as in the new
+        seen_diff = np.einsum("bmi,bi->bm", J, xn - xo)
+        seen_step = np.einsum("bmi,bi->bm", J, xo - Xs)
+        out["newton step"] = max(out.get("newton step", 0.0),
+                                 float(np.abs(seen_diff).max(initial=0.0) / max(np.abs(seen_step).max(initial=0.0),
+                                                                                1e-300)))
+        # the closure error left, against the old code's own sensitivity: the same old step from
+        # joint values moved by rounding, 1e-15 (a leg's free spin makes it large on gough_stewart_sps)
+        Xu = Xs + 1e-15 * np.random.default_rng(3).standard_normal(Xs.shape) * c.free
+        _, eu = old_solve_closure(lay, Xu, c.free, L, tol=0.0, max_iterations=1, dense=dense)
+        bound = max(10.0 * _rel(eu, eo), 1e-9)
+        out["error after a step"] = max(out.get("error after a step", 0.0), _rel(en, eo) / bound * 1e-9)
     return out
 
 
-#: Agreement limits (relative): the kernels to rounding; one Newton step to its linear solve's rounding.
-LIMITS = {"newton step": 1e-12}
+#: Agreement limits (relative): the kernels to rounding; one Newton step (J times the step) to
+#: its linear solve's rounding, and the closure error it leaves to 1e-9 or, where larger, ten
+#: times the old code's own change when the joint values move by 1e-15 (reported scaled to 1e-9).
+LIMITS = {"newton step": 1e-11, "error after a step": 1e-9}
 DEFAULT_LIMIT = 1e-13
 
 

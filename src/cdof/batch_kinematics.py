@@ -705,6 +705,15 @@ def arrow_structure(layout: TreeLayout, free: np.ndarray, cols: np.ndarray) -> _
     return _ArrowSolver(shared, out, int(free.sum()), c)
 
 
+#: Below this many free joints the arrow solver's damped system is solved densely: the same
+#: step to rounding, and faster (benchmarks/kernels.py, one Newton iteration at B = 150:
+#: gough_stewart 15 free joints 13.7 us/pose by elimination, 11.4 dense; delta 13: 21 and 15;
+#: the 12-leg U-P-U of benchmarks/scan.py, 35: 24 and 36).
+ARROW_MIN_FREE = 24
+#: The arrow solver's damping of solve_closure, relative to the largest squared entry of J.
+ARROW_DAMPING = 1e-12
+
+
 @dataclass(frozen=True)
 class _NewtonSetup:
     """What :func:`solve_closure` needs for one free set, made once per layout (its ``cache``).
@@ -717,6 +726,9 @@ class _NewtonSetup:
         structure: the arrow solver, or None (dense).
         scatter: (m * c,) flat positions in the dense system ``[r | J_free | dump]`` (m, n_free + 2)
             of each compact entry (held joints and padding go to the dump column).
+        arrow_damping: solve densely the arrow solver's system (its damping, relative to the
+            largest squared entry of J), as the arrow solver would but faster below
+            :data:`ARROW_MIN_FREE` free joints; else the dense damping (relative to trace(H)).
     """
 
     n_free: int
@@ -725,6 +737,7 @@ class _NewtonSetup:
     entry_scale: np.ndarray
     structure: _ArrowSolver | None
     scatter: np.ndarray
+    arrow_damping: bool
 
 
 def _newton_setup(layout: TreeLayout, free: np.ndarray, length_scale_m: float, dense: bool) -> _NewtonSetup:
@@ -740,8 +753,10 @@ def _newton_setup(layout: TreeLayout, free: np.ndarray, length_scale_m: float, d
     free_col = np.full(layout.nv + 1, nf + 1)  # the dump column
     free_col[:-1][free] = 1 + np.arange(nf)
     scatter = (np.arange(rc.shape[0])[:, None] * (nf + 2) + free_col[rc]).ravel()
+    structure = None if dense else arrow_structure(layout, free, cols)
+    small = structure is not None and nf < ARROW_MIN_FREE
     setup = _NewtonSetup(nf, np.where(prism, length_scale_m, 1.0)[free], np.where(prism[free], length_scale_m, 1.0),
-                         scale_ext[rc], None if dense else arrow_structure(layout, free, cols), scatter)
+                         scale_ext[rc], None if small else structure, scatter, small)
     layout.cache[key] = setup
     return setup
 
@@ -797,14 +812,17 @@ def solve_closure(layout: TreeLayout, x0: np.ndarray, free: np.ndarray, length_s
             np.multiply(Jc, s.entry_scale, out=A[:, :, :c])
             A[:, :, c] = 0.0
             A[:, :, c + 1] = r
-            step = -s.structure.solve_augmented(A) * s.col_scale
+            step = -s.structure.solve_augmented(A, ARROW_DAMPING) * s.col_scale
         else:
             A = np.zeros((b, m, nf + 2))  # [r | J on the free joints | dump]
             A[:, :, 0] = r
             A.reshape(b, -1)[:, s.scatter] = (Jc * s.entry_scale).reshape(b, -1)
             Af = A[:, :, :nf + 1]
             N = np.matmul(Af.swapaxes(1, 2), Af)  # [[r.r, g^T], [g, H]]
-            damp = 1e-10 * np.trace(N[:, 1:, 1:], axis1=1, axis2=2) + 1e-14
+            if s.arrow_damping:  # the arrow solver's system, solved densely
+                damp = ARROW_DAMPING * np.abs(A[:, :, 1:]).max(axis=(1, 2), initial=0.0) ** 2 + 1e-14
+            else:
+                damp = 1e-10 * np.trace(N[:, 1:, 1:], axis1=1, axis2=2) + 1e-14
             diag = N.reshape(b, -1)[:, nf + 2::nf + 2]  # H's diagonal, a view
             diag += damp[:, None]
             step = -np.linalg.solve(N[:, 1:, 1:], N[:, 1:, :1])[:, :, 0] * s.col_scale
