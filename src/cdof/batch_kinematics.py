@@ -71,6 +71,8 @@ class KernelPlan:
             side's path (:func:`_twist_gather`).
         coupling_full, coupling_compact: (2, nc) the columns of each coupling's joint and leader.
         group_rows: per loop group, the residual rows of its loops (a slice when consecutive).
+        position_rows: per loop group, how many leading rows of its type are lengths (the
+            only rows that depend on the loop points' velocities).
     """
 
     order: np.ndarray
@@ -91,6 +93,7 @@ class KernelPlan:
     coupling_full: np.ndarray
     coupling_compact: np.ndarray
     group_rows: tuple
+    position_rows: tuple
 
 
 @dataclass(frozen=True)
@@ -312,7 +315,16 @@ def _kernel_plan(lay: TreeLayout) -> KernelPlan:
         coupling_full=np.array([cj, cl], dtype=int).reshape(2, -1),
         coupling_compact=np.array([np.argmax(ccols == cj[:, None], axis=1), np.argmax(ccols == cl[:, None], axis=1)],
                                   dtype=int).reshape(2, -1),
-        group_rows=tuple(group_rows))
+        group_rows=tuple(group_rows), position_rows=tuple(_leading_position_rows(t) for t, _ in lay.loop_groups))
+
+
+def _leading_position_rows(t) -> int:
+    """Number of leading position rows of loop type ``t`` (its other rows must not be lengths)."""
+    flags = t.position_rows
+    k = flags.index(False) if False in flags else len(flags)
+    if any(flags[k:]):
+        raise ValueError(f"loop type {t.name}: its position part must come first")
+    return k
 
 
 def _twist_gather(lay: TreeLayout, cols: np.ndarray, vpos: np.ndarray) -> np.ndarray:
@@ -575,15 +587,15 @@ def closure_residual_and_jacobian(layout: TreeLayout, st: BatchState, length_sca
         r = r_g.reshape(B, m_loops)
         if not with_jacobian:
             return r, None
-        J = _loop_jacobian(G, W, S[:, :nl], S[:, nl:]).reshape(B, m_loops, ncol)
+        J = _loop_jacobian(G, W, S[:, :nl], S[:, nl:], plan.position_rows[0]).reshape(B, m_loops, ncol)
         return r, J
     r = np.empty((B, m_loops + nc))
     J = np.zeros((B, m_loops + nc, ncol)) if with_jacobian else None
-    for (ids, r_g, G), rows in zip(groups, plan.group_rows):
+    for (ids, r_g, G), rows, k_pos in zip(groups, plan.group_rows, plan.position_rows):
         r[:, rows] = r_g.reshape(B, r_g.shape[1] * r_g.shape[2])
         if J is not None:
             sel = slice(None) if len(ids) == nl else ids
-            Jg = _loop_jacobian(G, W[:, sel], S[:, :nl][:, sel], S[:, nl:][:, sel])
+            Jg = _loop_jacobian(G, W[:, sel], S[:, :nl][:, sel], S[:, nl:][:, sel], k_pos)
             J[:, rows] = Jg.reshape(B, Jg.shape[1] * Jg.shape[2], ncol)
     if nc:
         if st.x is None:
@@ -592,12 +604,15 @@ def closure_residual_and_jacobian(layout: TreeLayout, st: BatchState, length_sca
     return r, J
 
 
-def _loop_jacobian(G: np.ndarray, W: np.ndarray, Sa: np.ndarray, Sb: np.ndarray) -> np.ndarray:
+def _loop_jacobian(G: np.ndarray, W: np.ndarray, Sa: np.ndarray, Sb: np.ndarray, k_pos: int) -> np.ndarray:
     """Rate rows ``G`` (B, n, k, 12) along ``(va ; wa ; vb ; wb)`` (loop points), the loop
     points' cross-product matrices ``Sa``, ``Sb`` (B, n, 3, 3) and the gathered twists ``W``
-    (B, n, 12, c) -> the Jacobian rows (B, n, k, c). ``G`` is changed in place."""
-    G[..., 3:6] -= G[..., 0:3] @ Sa
-    G[..., 9:12] -= G[..., 6:9] @ Sb
+    (B, n, 12, c) -> the Jacobian rows (B, n, k, c). Only the first ``k_pos`` rows (the
+    position part) depend on the points' velocities. ``G`` is changed in place."""
+    if k_pos:
+        Gp = G[:, :, :k_pos]
+        Gp[..., 3:6] -= Gp[..., 0:3] @ Sa
+        Gp[..., 9:12] -= Gp[..., 6:9] @ Sb
     return np.matmul(G, W)
 
 

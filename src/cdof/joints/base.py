@@ -142,22 +142,24 @@ def _axis(g: LoopGroup, L: float, G: np.ndarray | None) -> np.ndarray:
     """The axis is the same line direction on both sides: ``aA x aB`` along the two
     perpendiculars ``uA`` of the predecessor's frame (2 rows).
 
-    ``r_k = uA_k . c`` with ``c = aA x aB``; ``aA`` and ``uA_k`` turn with ``wa``, ``aB`` with ``wb``:
-    ``dr_k = (uA_k x c + aA x (aB x uA_k)) . wa + aB x (uA_k x aA) . wb``, expanded with
-    ``a x (b x u) = b (a . u) - u (a . b)``.
+    ``(uA_1, uA_2, aA)`` is an orthonormal frame of handedness ``h = det(perp_1, perp_2, axis)``,
+    so ``r_1 = uA_1 . (aA x aB) = -h uA_2 . aB`` and ``r_2 = h uA_1 . aB``. Both sides turn:
+    ``dr_k = (t_k aA - s uA_k) . (wa - wb)`` with ``t_k = uA_k . aB``, ``s = aA . aB``
+    (from ``d(uA_k . (aA x aB))`` and ``u x (a x b) = a (u . b) - b (u . a)``, ``uA_k . aA = 0``).
     """
-    aA = _rotate(g.Ra, g.axis)
+    frame = np.concatenate([g.perp, g.axis[:, :, None]], axis=2)  # (n, 3, 3): perp_1, perp_2, axis
+    h = np.sign(np.linalg.det(frame))  # (n,)
+    F = np.matmul(g.Ra, frame)  # (B, n, 3, 3): uA_1, uA_2, aA in the world
     aB = _rotate(g.Rb, g.axis)
-    c = cross(aA, aB)
-    U = np.swapaxes(np.matmul(g.Ra, g.perp), -1, -2)  # (B, n, 2, 3): uA_k in the world
-    r = np.matmul(U, c[..., None])[..., 0]
+    t = np.matmul(aB[:, :, None, :], F)[:, :, 0]  # (B, n, 3): uA_1 . aB, uA_2 . aB, aA . aB
+    r = np.empty(t.shape[:2] + (2,))
+    np.multiply(t[..., 1], -h, out=r[..., 0])
+    np.multiply(t[..., 0], h, out=r[..., 1])
     if G is not None:
-        s = np.einsum("bni,bni->bn", aA, aB)[:, :, None, None]
-        q = np.matmul(U, aA[..., None])  # (B, n, 2, 1): uA_k . aA (zero but for rounding)
-        t = np.matmul(U, aB[..., None])  # uA_k . aB
-        sU = s * U
-        G[..., 3:6] = q * aB[:, :, None, :] - sU + cross(U, c[:, :, None, :])
-        G[..., 9:12] = sU - t * aA[:, :, None, :]
+        U = np.swapaxes(F[..., :2], -1, -2)  # (B, n, 2, 3)
+        ga = t[..., :2, None] * F[:, :, None, :, 2] - t[..., 2:3, None] * U
+        G[..., 3:6] = ga
+        G[..., 9:12] = -ga
     return r
 
 
