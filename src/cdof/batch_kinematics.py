@@ -356,32 +356,36 @@ def q_from_joint_values(mech: Mechanism, x: np.ndarray) -> np.ndarray:
 class BatchState:
     """World data of a batch of configurations.
 
-    Attributes (read-only; the first three made on first use):
+    Attributes (read-only; ``R``, ``p`` and ``twists`` made on first use):
         R, p: (B, nj, 3, 3), (B, nj, 3) body frames in the world [m], Pinocchio body order.
         twists: (B, nv, 6) unit joint twists ``(omega ; v_O)`` in the world, velocity order.
         pred_R, pred_p, succ_R, succ_p: (B, nl, 3, 3), (B, nl, 3) loop frames in the world.
         x: (B, nv) the joint values themselves (for the couplings), or None.
 
     Internally: ``frames`` (nj, B, 3, 5) rotation, origin and joint axis of every body in
-    the level order of :class:`KernelPlan` (None after :func:`batch_subset` without frames);
-    ``twist_rows`` (B, nv + 1, 6) the twists in level order and a zero row;
-    ``loop_frames`` (B, 2 nl, 3, 4) the predecessor then successor loop frames ``[R | p]``.
+    the level order of :class:`KernelPlan`; ``loop_frames`` (B, 2 nl, 3, 4) the predecessor
+    then successor loop frames ``[R | p]``; ``twist_rows`` (B, nv + 1, 6) the twists in level
+    order and a zero row, made when first read (a closure residual alone needs none).
     """
 
-    def __init__(self, plan: KernelPlan, frames: np.ndarray | None, twist_rows: np.ndarray,
-                 loop_frames: np.ndarray, x: np.ndarray | None):
-        self.plan, self.frames, self.twist_rows, self.loop_frames, self.x = plan, frames, twist_rows, loop_frames, x
+    def __init__(self, plan: KernelPlan, frames: np.ndarray, loop_frames: np.ndarray, x: np.ndarray | None,
+                 twist_rows: np.ndarray | None = None):
+        self.plan, self.frames, self.loop_frames, self.x = plan, frames, loop_frames, x
         self.nl = loop_frames.shape[1] // 2
+        if twist_rows is not None:
+            self.__dict__["twist_rows"] = twist_rows
+
+    @cached_property
+    def twist_rows(self) -> np.ndarray:
+        return _twist_rows(self.plan, self.frames)
 
     @property
     def size(self) -> int:
         """Number of configurations B."""
-        return int(self.twist_rows.shape[0])
+        return int(self.loop_frames.shape[0])
 
     @cached_property
     def _world_frames(self) -> np.ndarray:
-        if self.frames is None:
-            raise ValueError("BatchState: the body frames were not kept (batch_subset(..., frames=False))")
         return np.take(self.frames, self.plan.position, axis=0).transpose(1, 0, 2, 3)
 
     @property
@@ -448,20 +452,30 @@ def forward(layout: TreeLayout, x: np.ndarray) -> BatchState:
     T[1:plan.first] = H[:plan.first - 1, :, :3]
     for start, stop, par in plan.steps:
         np.matmul(T[par, :, :, :4], H[start - 1:stop - 1], out=T[start:stop])
-    # twists (omega ; v_O): revolute (a ; o x a), prismatic (0 ; a), o the body origin. Both are
-    # linear in (a ; o a^T) (12 numbers): one product with a constant (12, 6) table per joint.
-    a, o = T[1:, :, :, 4], T[1:, :, :, 3]
-    Q = np.empty((nv, B, 4, 3))
-    Q[:, :, 0] = a
-    np.matmul(o[..., :, None], a[..., None, :], out=Q[:, :, 1:])  # o a^T, faster than a broadcast here
-    tw = np.empty((B, nv + 1, 6))  # level order, then a zero row (the Jacobian's padding)
-    tw[:, nv] = 0.0
-    np.matmul(Q.reshape(nv, B, 12), plan.twist_table, out=tw.transpose(1, 0, 2)[:nv])
     nl2 = len(plan.loop_pos)
     LF = np.empty((B, nl2, 3, 4))
     if nl2:
         np.matmul(T[plan.loop_pos, :, :, :4], plan.loop_H[:, None], out=LF.transpose(1, 0, 2, 3))
-    return BatchState(plan, T, tw, LF, x)
+    return BatchState(plan, T, LF, x)
+
+
+def _twist_rows(plan: KernelPlan, T: np.ndarray) -> np.ndarray:
+    """(B, nv + 1, 6) unit twists ``(omega ; v_O)`` in level order, then a zero row (the
+    Jacobian's padding), from the frames ``T`` (nj, B, 3, 5) of :func:`forward`.
+
+    Revolute ``(a ; o x a)``, prismatic ``(0 ; a)``, ``a`` the joint's world axis and ``o``
+    its body's origin: both linear in ``(a ; o a^T)`` (12 numbers), one product with a
+    constant (12, 6) table per joint.
+    """
+    nv, B = T.shape[0] - 1, T.shape[1]
+    a, o = T[1:, :, :, 4], T[1:, :, :, 3]
+    Q = np.empty((nv, B, 4, 3))
+    Q[:, :, 0] = a
+    np.matmul(o[..., :, None], a[..., None, :], out=Q[:, :, 1:])  # o a^T, faster than a broadcast here
+    tw = np.empty((B, nv + 1, 6))
+    tw[:, nv] = 0.0
+    np.matmul(Q.reshape(nv, B, 12), plan.twist_table, out=tw.transpose(1, 0, 2)[:nv])
+    return tw
 
 
 _BASE_FRAME = np.concatenate([np.eye(3), np.zeros((3, 2))], axis=1)  # [R | p | a] of the base
@@ -616,13 +630,11 @@ def _loop_jacobian(G: np.ndarray, W: np.ndarray, Sa: np.ndarray, Sb: np.ndarray,
     return np.matmul(G, W)
 
 
-def batch_subset(st: BatchState, rows: np.ndarray, frames: bool = True) -> BatchState:
-    """The state of the configurations ``rows`` (indices or a (B,) mask) of a batch.
-
-    ``frames=False`` drops the body frames (``R``, ``p``), which the closure does not read.
-    """
-    return BatchState(st.plan, st.frames[:, rows] if frames and st.frames is not None else None,
-                      st.twist_rows[rows], st.loop_frames[rows], None if st.x is None else st.x[rows])
+def batch_subset(st: BatchState, rows: np.ndarray) -> BatchState:
+    """The state of the configurations ``rows`` (indices or a (B,) mask) of a batch."""
+    tw = st.__dict__.get("twist_rows")
+    return BatchState(st.plan, st.frames[:, rows], st.loop_frames[rows], None if st.x is None else st.x[rows],
+                      None if tw is None else tw[rows])
 
 
 class _ArrowSolver:
@@ -819,7 +831,7 @@ def solve_closure(layout: TreeLayout, x0: np.ndarray, free: np.ndarray, length_s
         if not todo.any() or it == max_iterations:
             break
         if not todo.all():
-            active, xa, st = active[todo], xa[todo], batch_subset(st, todo, frames=False)
+            active, xa, st = active[todo], xa[todo], batch_subset(st, todo)
         r, Jc = closure_residual_and_jacobian(layout, st, length_scale_m, compact=cols)
         b, m = r.shape
         if s.structure is not None:
@@ -844,7 +856,7 @@ def solve_closure(layout: TreeLayout, x0: np.ndarray, free: np.ndarray, length_s
         # keep steps moderate: at most 0.3 rad (0.3 length scales) per joint
         big = np.abs(step / s.limit).max(axis=1)
         factor = np.minimum(1.0, 0.3 / np.maximum(big, 1e-300))
-        xa = xa.copy() if xa is x else xa
         xa[:, free] += step * factor[:, None]
-        x[active] = xa
+        if xa is not x:
+            x[active] = xa
     return x, err
