@@ -7,9 +7,11 @@ Run from the repository (it puts ``src/`` first on ``sys.path``)::
     python benchmarks/kernels.py --sizes 1 150 --robots three_upu delta
 
 For each robot and batch size ``B`` it prints the microseconds per pose (best of
-``--repeat``, one BLAS thread, wall time of a single-threaded process) of
+``--repeat`` rounds of at least 50 ms, one BLAS thread, process time: CPU time of this
+single-threaded process, less disturbed than wall time by other work on the machine) of
 
-* ``forward``: :func:`cdof.batch_kinematics.forward`;
+* ``forward``: :func:`cdof.batch_kinematics.forward`, with the joint twists (which the new
+  code makes only when first read: here they are read, as the old code always made them);
 * ``res+jac``: :func:`cdof.batch_kinematics.closure_residual_and_jacobian` with the
   compact Jacobian (:func:`cdof.batch_kinematics.loop_columns`), as the Newton solver
   and the tangent spaces call it;
@@ -434,17 +436,17 @@ def poses(c: Case, B: int, spread: float, seed: int = 0) -> np.ndarray:
 
 
 def best_us_per_pose(f, B: int, repeat: int) -> float:
-    """Best wall time of ``f()`` over ``repeat`` rounds (each round long enough to time), per pose [us]."""
+    """Best process time of ``f()`` over ``repeat`` rounds (each round long enough to time), per pose [us]."""
     f()
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     f()
-    n = max(1, int(0.02 / max(time.perf_counter() - t0, 1e-6)))
+    n = max(1, int(0.05 / max(time.process_time() - t0, 1e-6)))
     best = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(n):
             f()
-        best = min(best, (time.perf_counter() - t0) / n)
+        best = min(best, (time.process_time() - t0) / n)
     return best / B * 1e6
 
 
@@ -457,7 +459,7 @@ def timings(c: Case, B: int, repeat: int) -> dict[str, tuple[float, float]]:
     st_old, st_new = old_forward(lay, X), bk.forward(lay, X)
     out = {}
     out["forward"] = (best_us_per_pose(lambda: old_forward(lay, X), B, repeat),
-                      best_us_per_pose(lambda: bk.forward(lay, X), B, repeat))
+                      best_us_per_pose(lambda: bk.forward(lay, X).twist_rows, B, repeat))  # twists too
     out["res+jac"] = (best_us_per_pose(lambda: old_closure_residual_and_jacobian(lay, st_old, L, compact=cols_old),
                                        B, repeat),
                       best_us_per_pose(lambda: bk.closure_residual_and_jacobian(lay, st_new, L, compact=cols_new),
@@ -532,7 +534,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robots", nargs="+", default=ROBOTS)
     ap.add_argument("--sizes", nargs="+", type=int, default=[150, 5000])
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=7)
     args = ap.parse_args(argv)
     print("us per pose, best of %d; old = the baseline (before issue 12), new = src/cdof" % args.repeat)
     print(f"{'robot':<15}{'B':>6}  {'kernel':<9}{'old':>9}{'new':>9}{'speed-up':>10}")
