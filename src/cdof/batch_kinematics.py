@@ -248,8 +248,9 @@ _MAX_RUNS = 3
 def _kernel_plan(lay: TreeLayout) -> KernelPlan:
     """The level order, the local-transform table and the Jacobian's gather indices of ``lay``."""
     nj, nv = len(lay.parent), lay.nv
+    assert lay.local_K is not None and lay.local_K2 is not None and lay.local_axis is not None
     order, position = [0], np.zeros(nj, dtype=int)
-    first, steps = 1, []
+    first, steps = 1, []  # type: tuple[int, list[tuple]]
     for d, idx in enumerate(lay.levels):
         # siblings apart: every parent's first child, then every second child...: parents consecutive
         rank = {}
@@ -309,9 +310,10 @@ def _kernel_plan(lay: TreeLayout) -> KernelPlan:
         group_rows.append(slice(int(rows[0]), int(rows[0]) + rows.size) if consecutive else rows)
     return KernelPlan(
         order=order_a, position=position, vpos=vpos, table=table.reshape(nv, 4, 20), first=first,
-        steps=tuple(steps), twist_table=twist_table.reshape(nv, 12, 6), revolute=1.0 - pri, prismatic=pri, revolute_only=not pri.any(),
-        loop_pos=position[np.concatenate([lay.loop_pred_body, lay.loop_succ_body])], loop_H=loop_H,
-        compact=compact, gather_full=_twist_gather(lay, full, vpos), gather_compact=_twist_gather(lay, compact[:nl], vpos),
+        steps=tuple(steps), twist_table=twist_table.reshape(nv, 12, 6), revolute=1.0 - pri, prismatic=pri,
+        revolute_only=not pri.any(), loop_pos=position[np.concatenate([lay.loop_pred_body, lay.loop_succ_body])],
+        loop_H=loop_H, compact=compact, gather_full=_twist_gather(lay, full, vpos),
+        gather_compact=_twist_gather(lay, compact[:nl], vpos),
         coupling_full=np.array([cj, cl], dtype=int).reshape(2, -1),
         coupling_compact=np.array([np.argmax(ccols == cj[:, None], axis=1), np.argmax(ccols == cl[:, None], axis=1)],
                                   dtype=int).reshape(2, -1),
@@ -592,22 +594,21 @@ def closure_residual_and_jacobian(layout: TreeLayout, st: BatchState, length_sca
     groups = joints.closure_groups(layout.loop_groups, st.pred_R, st.pred_p, st.succ_R, st.succ_p, layout.loop_axis,
                                    layout.loop_axis2, layout.loop_perp, L, with_jacobian)
     m_loops = int(sum(layout.constraint_rows[:nl]))
-    W = S = None
+    W = S = np.zeros(0)
     if with_jacobian and nl:
         W = np.take(st.twist_rows.reshape(B, (layout.nv + 1) * 6), gather, axis=1)  # (B, nl, 12, c)
         S = _skew_rows(st.loop_frames[..., 3])  # (B, 2 nl, 3, 3)
     if len(groups) == 1 and nc == 0:  # one loop type and no coupling: no copies
         _, r_g, G = groups[0]
         r = r_g.reshape(B, m_loops)
-        if not with_jacobian:
+        if G is None:
             return r, None
-        J = _loop_jacobian(G, W, S[:, :nl], S[:, nl:], plan.position_rows[0]).reshape(B, m_loops, ncol)
-        return r, J
+        return r, _loop_jacobian(G, W, S[:, :nl], S[:, nl:], plan.position_rows[0]).reshape(B, m_loops, ncol)
     r = np.empty((B, m_loops + nc))
     J = np.zeros((B, m_loops + nc, ncol)) if with_jacobian else None
     for (ids, r_g, G), rows, k_pos in zip(groups, plan.group_rows, plan.position_rows):
         r[:, rows] = r_g.reshape(B, r_g.shape[1] * r_g.shape[2])
-        if J is not None:
+        if J is not None and G is not None:
             sel = slice(None) if len(ids) == nl else ids
             Jg = _loop_jacobian(G, W[:, sel], S[:, :nl][:, sel], S[:, nl:][:, sel], k_pos)
             J[:, rows] = Jg.reshape(B, Jg.shape[1] * Jg.shape[2], ncol)
