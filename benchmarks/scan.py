@@ -687,6 +687,7 @@ def run_process(cmd: list[str], all_cpus: bool = False) -> dict:
     The child inherits this process's pinning to CPU 0 unless ``all_cpus``.
     """
     env = {**os.environ, "PYTHONPATH": str(REPO / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)  # as installed: the modules' bytecode kept (see _compiled)
     pre = (lambda: os.sched_setaffinity(0, ALL_CPUS)) if all_cpus and ALL_CPUS else None
     with tempfile.TemporaryFile() as out:
         t = time.perf_counter()
@@ -754,8 +755,17 @@ def _cube(names: list[str], n: int, span: float = SPAN) -> list[str]:
     return [a for name in names for a in ("--vary", f"{name}={-span}:{span}:{n}")]
 
 
+def _compiled() -> None:
+    """Write the bytecode of src/ (an install keeps it; without it every run recompiles
+    the modules it imports, some 50 ms, which a start-up figure must not count)."""
+    import compileall
+
+    compileall.compile_dir(str(REPO / "src"), quiet=1)
+
+
 def process_figures(args, baseline_rates: dict, failures: list) -> dict:
     """The issue's whole-process figures, printed as they come; returns them for the table."""
+    _compiled()
     full = args.full and not args.quick
     n_rate = 50 if full else (16 if args.quick else 30)  # 125,000 / 4,096 / 27,000 points
     n_wide = 151 if full else (40 if args.quick else 80)

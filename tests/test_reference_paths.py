@@ -140,8 +140,11 @@ def test_a_batch_cut_into_pieces_gives_the_same_numbers(name, monkeypatch):
             # a nearby move is re-closed to the closure tolerance: a last-bit difference
             # can take one Newton step more or fewer
             near = where.startswith("batch.nearby_x")
-            np.testing.assert_allclose(a, b, rtol=1e-9 if near else 1e-12, atol=1e-11 if near else 1e-15,
-                                       err_msg=where)
+            # relative singular values come from Gram matrices: a zero one is rounding, near
+            # sqrt(machine epsilon), whatever the batch
+            gram = ".spectra[" in where
+            np.testing.assert_allclose(a, b, rtol=1e-9 if near else 1e-12,
+                                       atol=1e-11 if near else (1e-7 if gram else 1e-15), err_msg=where)
         elif isinstance(a, np.ndarray):
             assert np.array_equal(a, b), where
         elif dataclasses.is_dataclass(a):
