@@ -67,11 +67,13 @@ def ordered_map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> It
     this one and ``jobs - 1`` workers.
 
     With ``jobs == 1`` (or a single item) everything runs in this process, with no
-    pool started. Otherwise the workers take the items in order, one each at a time, and
-    this process computes the next item itself whenever the result due next is not
-    ready (so it works while the workers start). ``fn`` must be a module-level function
-    (it is pickled by name) and a pure function of its item: where an item is computed
-    does not change its result. At most ``2 * jobs`` results wait for their turn.
+    pool started. Otherwise the workers take the items in order, each with a second one
+    queued behind the one it works on (so that it never waits for this process to hand
+    it the next), and this process computes the next item itself whenever the result due
+    next is not ready (so it works while the workers start). ``fn`` must be a
+    module-level function (it is pickled by name) and a pure function of its item: where
+    an item is computed does not change its result. At most ``3 * jobs`` results wait
+    for their turn.
     """
     items = list(items)
     if jobs <= 1 or len(items) <= 1:
@@ -87,13 +89,13 @@ def ordered_map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> It
         while next_yield < n:
             for i in [i for i, f in in_flight.items() if f.done()]:
                 results[i] = in_flight.pop(i).result()
-            while len(in_flight) < workers and next_item < n and len(results) + len(in_flight) < 2 * jobs:
+            while len(in_flight) < 2 * workers and next_item < n and len(results) + len(in_flight) < 3 * jobs:
                 in_flight[next_item] = pool.submit(fn, items[next_item])
                 next_item += 1
             if next_yield in results:
                 yield results.pop(next_yield)
                 next_yield += 1
-            elif next_item < n and len(results) + len(in_flight) < 2 * jobs:
+            elif next_item < n and len(results) + len(in_flight) < 3 * jobs:
                 results[next_item] = fn(items[next_item])  # this process works too
                 next_item += 1
             else:
