@@ -552,11 +552,10 @@ class PoseEngine:
         # the pattern follows from the counts unless the motions mix rotations and translations
         simple = (M_all <= 0) | (R == 0) | (T == 3)
         code = np.where(M_all <= 0, -1, T * 8 + R)
-        names = {int(k): ("0" if k < 0 else pattern_string(int(k) // 8, int(k) % 8, 0))
-                 for k in np.unique(code[simple])}
+        names = {k: ("0" if k < 0 else pattern_string(k // 8, k % 8, 0)) for k in set(code[simple].tolist())}
         out = [names[k] if ok else "" for k, ok in zip(code.tolist(), simple.tolist())]
         mixed = np.nonzero(~simple)[0]
-        for M in np.unique(M_all[mixed]):  # the canonical basis's counts, poses of one M together
+        for M in sorted(set(M_all[mixed].tolist())):  # the canonical basis's counts, poses of one M together
             rows = mixed[M_all[mixed] == M]
             for b, c in zip(rows.tolist(), pattern_counts(free[rows, :M], self.tol.rank_rtol,
                                                           self.tol.pitch_rtol).tolist()):
