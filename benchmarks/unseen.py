@@ -104,36 +104,44 @@ def _circle(radius: float, angle_deg: float, z: float = 0.0) -> tuple[np.ndarray
             np.array([-math.sin(th), math.cos(th), 0.0]))
 
 
-def rps_3() -> tuple[str, list[str]]:
-    """3-RPS: (URDF text, actuated sliders)."""
-    w = _Writer("rps_3")
+def _three_legs_with_spheres(name: str, base_r: float, base_z: float, plat_r: float, plat_z: float,
+                             legs: "list[tuple[str, str, object]]", actuated: str) -> tuple[str, list[str]]:
+    """Three legs on a circle, two joints each then a spherical joint at the platform.
+
+    ``legs``: the two joints, (name prefix, type, axis) with axis ``"tangent"`` (to the
+    base circle), ``"leg"`` (from the base point to the platform point) or a vector;
+    the first at the base point, the second at the base point too (revolute) or half way
+    (prismatic along the leg). ``actuated``: the prefix of the actuated joint.
+    """
+    w = _Writer(name)
     for i in range(1, 4):
-        B, u = _circle(0.30, 90 + 120 * (i - 1))
-        M, _ = _circle(0.15, 90 + 120 * (i - 1), 0.40)
-        w.joint(f"R{i}", "revolute", "base", f"lower{i}", B, u)
-        w.joint(f"P{i}", "prismatic", f"lower{i}", f"upper{i}", 0.5 * (B + M), M - B)
+        B, u = _circle(base_r, 90 + 120 * (i - 1), base_z)
+        M, _ = _circle(plat_r, 90 + 120 * (i - 1), plat_z)
+        parent = "base"
+        for k, (prefix, jtype, axis) in enumerate(legs):
+            a = u if axis == "tangent" else (M - B if axis == "leg" else axis)
+            at = 0.5 * (B + M) if jtype == "prismatic" and axis == "leg" else B
+            child = f"{prefix.lower()}{i}_{k}"
+            w.joint(f"{prefix}{i}", jtype, parent, child, at, a)
+            parent = child
         if i == 1:
-            w.spherical_in_tree("S1", "upper1", "platform", M)
+            w.spherical_in_tree("S1", parent, "platform", M)
         else:
-            w.spherical_loop(f"S{i}", f"upper{i}", "platform", M)
-        w.actuate(f"P{i}")
-    return w.text(), ["P1", "P2", "P3"]
+            w.spherical_loop(f"S{i}", parent, "platform", M)
+        w.actuate(f"{actuated}{i}")
+    return w.text(), [f"{actuated}{i}" for i in range(1, 4)]
+
+
+def rps_3() -> tuple[str, list[str]]:
+    """3-RPS: base revolutes tangent to a circle, sliders along the legs (the actuators)."""
+    return _three_legs_with_spheres("rps_3", 0.30, 0.0, 0.15, 0.40,
+                                    [("R", "revolute", "tangent"), ("P", "prismatic", "leg")], "P")
 
 
 def prs_3() -> tuple[str, list[str]]:
     """3-PRS: vertical sliders on a circle (the actuators), revolutes, spherical joints."""
-    w = _Writer("prs_3")
-    for i in range(1, 4):
-        B, u = _circle(0.30, 90 + 120 * (i - 1), 0.10)
-        M, _ = _circle(0.12, 90 + 120 * (i - 1), 0.45)
-        w.joint(f"P{i}", "prismatic", "base", f"slider{i}", B, (0, 0, 1))
-        w.joint(f"R{i}", "revolute", f"slider{i}", f"rod{i}", B, u)
-        if i == 1:
-            w.spherical_in_tree("S1", "rod1", "platform", M)
-        else:
-            w.spherical_loop(f"S{i}", f"rod{i}", "platform", M)
-        w.actuate(f"P{i}")
-    return w.text(), ["P1", "P2", "P3"]
+    return _three_legs_with_spheres("prs_3", 0.30, 0.10, 0.12, 0.45,
+                                    [("P", "prismatic", (0.0, 0.0, 1.0)), ("R", "revolute", "tangent")], "P")
 
 
 def rus_6() -> tuple[str, list[str]]:
