@@ -300,16 +300,32 @@ def _cut_result(res: ScanResult, owned: int, computed: int, joint: str, bound: f
     return dataclasses.replace(res, **changes)
 
 
+#: The model the blocks of this process read: (file, its SHA-256, sidecar, actuators) -> loaded.
+_LOADED: dict = {}
+
+
+def _loaded_model(job: ScanJob):
+    """The job's model, loaded once per process and model bytes (the blocks of one scan
+    share it; loading is a pure function of the files, and nothing the scan computes is
+    kept on it but the engines, which depend on the model alone)."""
+    from .api import load
+
+    key = (job.model, job.model_sha256, job.loops, job.actuated)
+    if key not in _LOADED:
+        _LOADED.clear()  # one model at a time
+        _LOADED[key] = load(job.model, job.loops, job.actuated, None)
+    return _LOADED[key]
+
+
 def run_block(job: ScanJob, block: Block, keep_result: bool = True) -> BlockOutput:
     """Scan one block (a pure function of ``job`` and ``block``).
 
-    The model is loaded afresh (no state carried from another block run in the same
-    process), after checking that its bytes are the ones the scan was planned for.
+    The model is read after checking that its bytes are the ones the scan was planned
+    for (loaded once per process and model: :func:`_loaded_model`).
 
     Raises:
         InputError: the model file here is not the one of the scan.
     """
-    from .api import load
     from .scan_files import MemoryOutput
     from .scanning import scan
 
@@ -318,7 +334,7 @@ def run_block(job: ScanJob, block: Block, keep_result: bool = True) -> BlockOutp
     if here != job.model_sha256:
         raise InputError(f"{job.model}: this worker reads another model file (or sidecar) than the one the scan "
                          "was started with: give every worker the same files (a shared folder)")
-    loaded = load(job.model, job.loops, job.actuated, None)
+    loaded = _loaded_model(job)
     whole0 = job.axes[0]
     sub0 = SubAxis.of(whole0, block.first_row, block.compute_stop)
     axes = [sub0] + list(job.axes[1:])
