@@ -40,16 +40,21 @@ class ModeBook:
 
     nominal: ModeKey
     keys: list[ModeKey] = field(default_factory=list)
+    _where: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self.keys:
             self.keys.append(self.nominal)
 
     def index(self, key: ModeKey) -> int:
-        """The index of ``key``, numbering it if it is new."""
-        if key not in self.keys:
-            self.keys.append(key)
-        return self.keys.index(key)
+        """The index of ``key``, numbering it if it is new (keys are only ever appended, so
+        an index once given stays)."""
+        i = self._where.get(key)
+        if i is None:
+            if key not in self.keys:
+                self.keys.append(key)
+            i = self._where[key] = self.keys.index(key)
+        return i
 
     def modes(self) -> list[dict]:
         """Every mode met, in index order."""
@@ -59,7 +64,14 @@ class ModeBook:
 def keys_of(pb) -> list[ModeKey]:
     """Mode keys of every pose of an engine batch (:class:`cdof.pose_engine.PoseBatch`)."""
     e = pb.end_effectors[0]
-    return [ModeKey(e.motion_pattern[b], int(e.counts.constraint_rank[b])) for b in range(pb.x.shape[0])]
+    made: dict[tuple[str, int], ModeKey] = {}
+    out = []
+    for pair in zip(e.motion_pattern, e.counts.constraint_rank.tolist()):
+        key = made.get(pair)
+        if key is None:
+            key = made[pair] = ModeKey(pair[0], int(pair[1]))
+        out.append(key)
+    return out
 
 
 def locate_transitions(solve: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
