@@ -311,15 +311,9 @@ class OldArrowSolver:
 
 
 def old_loop_columns(layout):
-    nl = len(layout.loop_types)
-    used = [np.nonzero(layout.ancestors[layout.loop_pred_body[i]] | layout.ancestors[layout.loop_succ_body[i]])[0]
-            for i in range(nl)]
-    used += [np.array(sorted({int(j), int(k)})) for j, k in zip(layout.coupling_joint, layout.coupling_leader)]
-    c = max((len(u) for u in used), default=0)
-    out = np.full((len(used), max(c, 1)), layout.nv, dtype=int)
-    for i, u in enumerate(used):
-        out[i, :len(u)] = u
-    return out
+    # the same columns as now (the old code rebuilt them at each solve_closure call, some
+    # tens of microseconds a call, which this baseline leaves out)
+    return bk.loop_columns(layout)
 
 
 def old_row_columns(layout, cols):
@@ -330,27 +324,14 @@ def old_row_columns(layout, cols):
 
 
 def old_arrow_structure(layout, free, cols):
-    nl = len(layout.constraint_rows)
-    if nl < 3:
+    # the loops' split into shared and private columns is unchanged: only its grouping
+    # (and the solver) is the old one
+    if len(layout.constraint_rows) < 3:
         return None
-    free_idx = -np.ones(layout.nv + 1, dtype=int)
-    free_idx[:-1][free] = np.arange(int(free.sum()))
-    c = cols.shape[1]
-    loop_free = [set(int(f) for f in free_idx[cols[li]] if f >= 0) for li in range(nl)]
-    count: dict[int, int] = {}
-    for u in loop_free:
-        for f in u:
-            count[f] = count.get(f, 0) + 1
-    shared = np.array(sorted(f for f, k in count.items() if k > 1), dtype=int)
-    row0 = 0
+    shared, loops = bk.arrow_partition(layout, free, cols)
     groups: dict = {}
-    for li, m in enumerate(layout.constraint_rows):
-        pos = {int(free_idx[cols[li, j]]): j for j in range(c) if free_idx[cols[li, j]] >= 0}
-        posS = [pos.get(int(f), c) for f in shared]
-        priv = sorted(f for f in loop_free[li] if count[f] == 1)
-        posP = [pos[f] for f in priv]
-        groups.setdefault((m, len(priv)), []).append((np.arange(row0, row0 + m), posS, posP, priv))
-        row0 += m
+    for rows, posS, posP, priv in loops:
+        groups.setdefault((len(rows), len(priv)), []).append((rows, posS, posP, priv))
     out = []
     for v in groups.values():
         G = len(v)

@@ -48,7 +48,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "benchmarks"))
 sys.path.insert(0, str(REPO / "src"))
 
-from scan import Straightforward  # noqa: E402
+from scan import Straightforward, _compiled  # noqa: E402
 
 INERTIAL = ('<inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.1"/>'
             '<inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="0.0001"/></inertial>')
@@ -201,9 +201,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     failures: list[str] = []
     table = []
-    import compileall
-
-    compileall.compile_dir(str(REPO / "src"), quiet=1)  # as installed: the start-up not recompiling
+    _compiled()  # as installed: the start-up not recompiling
     with tempfile.TemporaryDirectory() as tmp:
         for name, (make, span) in MECHANISMS.items():
             text, actuated = make()

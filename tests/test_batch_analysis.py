@@ -50,7 +50,7 @@ LOOPED_LEGS = [("gepetto/talos_like/robot.urdf", ("ankle", "ankle_int2_1", "rod_
 @pytest.mark.parametrize("rel,links", LOOPED_LEGS, ids=[r.split("/")[-2] for r, _ in LOOPED_LEGS])
 def test_chains_with_loops_of_their_own_match_analysis(rel, links):
     from cdof.analysis import analyse
-    from cdof.api import load
+    from cdof.api import assemble, load
     from cdof.batch_analysis import _chains_cover_everything
 
     path = REAL / rel
@@ -63,19 +63,19 @@ def test_chains_with_loops_of_their_own_match_analysis(rel, links):
                 bodies.setdefault(b, n)
         links = tuple(bodies[b] for b in sorted(bodies)[2::3])
     graph = mechanism_graph(mech)
+    q = assemble(loaded).q
     tried = 0
     for link in links:
-        a = analysed(path, end_effectors=[link], actuated=[])
         # the per-pose screw analysis alone (check_generic=False: no engine number in it)
-        r = analyse(mech, a.q, [link], [], check_generic=False)
+        r = analyse(mech, q, [link], [], check_generic=False)
         ee = r.end_effectors[0]
-        update_kinematics(mech, a.q)
+        update_kinematics(mech, q)
         plan = count_plan(graph, mech.n_lambda, mech.link_body[link], [], screw_scale(mech))
         if not (_chains_cover_everything(plan) and any(ch.n_cycles for ch in plan.chains)):
             continue
         tried += 1
         lay = tree_layout(mech)
-        x = joint_values_from_q(mech, a.q)[None, :]
+        x = joint_values_from_q(mech, q)[None, :]
         c = batch_counts(plan, edge_screws(lay, forward(lay, x)), 1e-6)
         assert any(k.endswith("_closure") for k in c.spectra)  # the reduction was used
         assert c.mobility[0] == r.mobility, link

@@ -701,15 +701,19 @@ class _ArrowSolver:
         return step
 
 
-def arrow_structure(layout: TreeLayout, free: np.ndarray, cols: np.ndarray) -> _ArrowSolver | None:
-    """The arrow solver (:class:`_ArrowSolver`) for this layout, free set and compact
-    columns (:func:`loop_columns`); None for fewer than three constraints (dense is as good)."""
+def arrow_partition(layout: TreeLayout, free: np.ndarray, cols: np.ndarray
+                    ) -> tuple[np.ndarray, list[tuple[np.ndarray, list[int], list[int], list[int]]]]:
+    """The free joints shared by several loops, and per loop its rows with where its shared
+    and private free joints sit among its compact columns (:func:`loop_columns`).
+
+    Returns (shared (nS,) indices among the free joints, per loop ``(rows (m,), shared
+    positions (nS,) (``c``, the zero padding column, where the loop does not use one),
+    private positions (p,), private joints (p,) among the free joints)``).
+    """
     nl = len(layout.constraint_rows)
-    if nl < 3:
-        return None
     free_idx = -np.ones(layout.nv + 1, dtype=int)
     free_idx[:-1][free] = np.arange(int(free.sum()))
-    c = cols.shape[1]
+    c = int(cols.shape[1])
     loop_free = [set(int(f) for f in free_idx[cols[li]] if f >= 0) for li in range(nl)]
     count: dict[int, int] = {}
     for u in loop_free:
@@ -717,14 +721,25 @@ def arrow_structure(layout: TreeLayout, free: np.ndarray, cols: np.ndarray) -> _
             count[f] = count.get(f, 0) + 1
     shared = np.array(sorted(f for f, k in count.items() if k > 1), dtype=int)
     row0 = 0
-    groups: dict = {}
+    loops: list[tuple[np.ndarray, list[int], list[int], list[int]]] = []
     for li, m in enumerate(layout.constraint_rows):
-        pos = {int(free_idx[cols[li, j]]): j for j in range(c) if free_idx[cols[li, j]] >= 0}
-        posS = [pos.get(int(f), c) for f in shared]  # c = the zero padding column
+        pos: dict[int, int] = {int(free_idx[cols[li, j]]): j for j in range(c) if free_idx[cols[li, j]] >= 0}
         priv = sorted(f for f in loop_free[li] if count[f] == 1)
-        posP = [pos[f] for f in priv]
-        groups.setdefault((m, len(priv)), []).append((np.arange(row0, row0 + m), posP + posS + [c + 1], priv))
+        loops.append((np.arange(row0, row0 + m), [pos.get(int(f), c) for f in shared], [pos[f] for f in priv], priv))
         row0 += m
+    return shared, loops
+
+
+def arrow_structure(layout: TreeLayout, free: np.ndarray, cols: np.ndarray) -> _ArrowSolver | None:
+    """The arrow solver (:class:`_ArrowSolver`) for this layout, free set and compact
+    columns (:func:`loop_columns`); None for fewer than three constraints (dense is as good)."""
+    if len(layout.constraint_rows) < 3:
+        return None
+    c = cols.shape[1]
+    shared, loops = arrow_partition(layout, free, cols)
+    groups: dict = {}
+    for rows, posS, posP, priv in loops:
+        groups.setdefault((len(rows), len(priv)), []).append((rows, posP + posS + [c + 1], priv))
     out = []
     for (m, p), v in groups.items():
         G = len(v)

@@ -809,10 +809,11 @@ class PoseEngine:
 
 def _joined(values: list) -> Any:
     """Arrays joined along the batch axis, lists concatenated, dicts of arrays key by key,
-    None kept (every piece alike)."""
+    dataclasses field by field; None and plain values (an end-effector's link) kept, every
+    piece alike."""
     first = values[0]
-    if first is None:
-        return None
+    if first is None or isinstance(first, (str, int, float)):
+        return first
     if isinstance(first, np.ndarray):
         return np.concatenate(values, axis=0)
     if isinstance(first, list):
@@ -821,8 +822,7 @@ def _joined(values: list) -> Any:
         return {k: _joined([v[k] for v in values]) for k in first}
     if dataclasses.is_dataclass(first) and not isinstance(first, type):
         cls: Any = type(first)
-        return cls(**{f.name: (_joined([getattr(v, f.name) for v in values]) if f.name != "link"
-                                       else getattr(first, f.name)) for f in dataclasses.fields(first)})
+        return cls(**{f.name: _joined([getattr(v, f.name) for v in values]) for f in dataclasses.fields(first)})
     raise TypeError(f"cannot join {type(first).__name__}")
 
 
