@@ -391,6 +391,14 @@ def batch_counts(plan: CountPlan, S_world: np.ndarray, rtol: float, method: str 
     free end-effector twists (:attr:`BatchCounts.free_twists`; None without).
     """
     S, norms = scaled_rows(S_world, scale if scale is not None else plan.scale, with_norms=True)
+    return counts_of_scaled(plan, S, norms, rtol, method, coupling_rows, free)
+
+
+def counts_of_scaled(plan: CountPlan, S: np.ndarray, norms: np.ndarray, rtol: float, method: str = "auto",
+                     coupling_rows: np.ndarray | None = None, free: bool = True) -> BatchCounts:
+    """:func:`batch_counts` from the scaled unit edge screws ``S`` (B, n_lambda, 6) and the
+    scaled norms ``norms`` (B, n_lambda) they were divided by (:func:`scaled_rows`), for
+    callers that scale once for several end-effectors."""
     if plan.whole.couplings:
         if coupling_rows is None:
             raise ValueError("batch_counts: the mechanism has couplings: pass coupling_rows")

@@ -27,8 +27,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .batch_analysis import (BatchCounts, BatchScale, CountPlan, at_rank_bounds, batch_counts, closure_rows,
-                             count_plan, path_rows, ranks_of, relative_singular_values, scaled_rows)
+from .batch_analysis import (BatchCounts, BatchScale, CountPlan, at_rank_bounds, closure_rows,
+                             count_plan, counts_of_scaled, path_rows, ranks_of, relative_singular_values, scaled_rows)
 from .batch_kinematics import (BatchState, batch_subset, coupling_velocity_rows, edge_screws, forward, solve_closure,
                                tree_layout)
 from .errors import InputError, UnknownName
@@ -358,9 +358,9 @@ class PoseEngine:
         sc = self.batch_scale(st)
         S_world = edge_screws(self.layout, st)
         rows = coupling_velocity_rows(self.layout, X) if len(self.layout.coupling_joint) else None
-        counts = [batch_counts(plan, S_world, self.tol.rank_rtol, scale=sc, coupling_rows=rows, free=free)
-                  for plan in self.plans]
         S, norms = scaled_rows(S_world, sc, with_norms=True)
+        counts = [counts_of_scaled(plan, S, norms, self.tol.rank_rtol, coupling_rows=rows, free=free)
+                  for plan in self.plans]
         C = normalised_coupling_rows(rows, norms) if rows is not None else None
         return counts, sc, S, C
 
@@ -528,38 +528,43 @@ class PoseEngine:
         The number of translations is ``M`` minus the rank of the angular parts; where the
         free motions have no rotation, or contain every translation (so that every
         rotation is a pure one), the pattern follows from the counts; otherwise from the
-        canonical basis's counts (:func:`cdof.screw_description.pattern_counts`).
+        canonical basis's counts (:func:`cdof.screw_description.pattern_counts`, given
+        the same SVD of the angular parts). Poses of one ``M`` are decomposed together.
         """
         free = counts.free_twists
         B = counts.ee_dof.shape[0]
-        R = T = np.zeros(B, dtype=int)
-        if free is not None and B:
-            ang = free[:, :, :3]  # rows are orthonormal (unit) scaled twists: compare with 1
-            R = np.zeros(B, dtype=int)
-            # a rotation part smaller than the pitch threshold is rounding (a CAD file's
-            # translations tilt by its noise), as in the canonical basis
-            thr = max(self.tol.rank_rtol, self.tol.pitch_rtol)
-            # every singular value is at most the Frobenius norm: below the threshold, no rotation
-            some = np.sqrt(np.einsum("bij,bij->b", ang, ang)) > thr
-            if some.any():
-                sv = np.linalg.svd(ang[some], compute_uv=False)  # (B', 3)
-                R[some] = np.count_nonzero(sv > thr, axis=1)
-            R = np.minimum(R, counts.ee_dof)
-            T = counts.ee_dof - R
         if free is None or not B:
             return ["0"] * B
         M_all = counts.ee_dof
-        # the pattern follows from the counts unless the motions mix rotations and translations
-        simple = (M_all <= 0) | (R == 0) | (T == 3)
-        code = np.where(M_all <= 0, -1, T * 8 + R)
-        names = {k: ("0" if k < 0 else pattern_string(k // 8, k % 8, 0)) for k in set(code[simple].tolist())}
-        out = [names[k] if ok else "" for k, ok in zip(code.tolist(), simple.tolist())]
-        mixed = np.nonzero(~simple)[0]
-        for M in sorted(set(M_all[mixed].tolist())):  # the canonical basis's counts, poses of one M together
-            rows = mixed[M_all[mixed] == M]
-            for b, c in zip(rows.tolist(), pattern_counts(free[rows, :M], self.tol.rank_rtol,
-                                                          self.tol.pitch_rtol).tolist()):
-                out[b] = pattern_string(c[0], c[1], c[2])
+        # a rotation part smaller than the pitch threshold is rounding (a CAD file's
+        # translations tilt by its noise), as in the canonical basis
+        thr = max(self.tol.rank_rtol, self.tol.pitch_rtol)
+        out = ["0"] * B
+        names: dict[tuple[int, int, int], str] = {}
+        for M in sorted(set(M_all[M_all > 0].tolist())):
+            rows = np.nonzero(M_all == M)[0]
+            Q = free[rows, :M]  # orthonormal (unit) scaled twists: compare with 1
+            ang = Q[:, :, :3]
+            R = np.zeros(rows.size, dtype=int)
+            # every singular value is at most the Frobenius norm: below the threshold, no rotation
+            some = np.nonzero(np.sqrt(np.einsum("bij,bij->b", ang, ang)) > thr)[0]
+            if some.size:
+                U, sv, Vt = np.linalg.svd(ang[some], full_matrices=True)
+                R[some] = np.count_nonzero(sv > thr, axis=1)
+            T = M - R
+            trio = np.stack([T, R, np.zeros_like(R)], axis=1)
+            # the pattern follows from the counts unless the motions mix rotations and translations
+            mixed = (R > 0) & (T < 3)
+            if mixed.any():
+                at = np.nonzero(mixed[some])[0]  # the mixed poses among those decomposed
+                trio[some[at]] = pattern_counts(Q[some[at]], self.tol.rank_rtol, self.tol.pitch_rtol,
+                                                angular_svd=(U[at], sv[at], Vt[at]))
+            for b, (t, r, h) in zip(rows.tolist(), trio.tolist()):
+                key = (t, r, h)
+                name = names.get(key)
+                if name is None:
+                    name = names[key] = pattern_string(t, r, h)
+                out[b] = name
         return out
 
     def distance_given(self, X: np.ndarray, generic_ranks: list[dict[str, int]]) -> np.ndarray:

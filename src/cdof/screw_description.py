@@ -257,8 +257,8 @@ def canonical_screw_basis(
     return out, len(Td), len(rotations)
 
 
-def pattern_counts(scaled_bases: np.ndarray, rank_rtol: float, pitch_rtol: float, zero_floor: float = 1e-12
-                   ) -> np.ndarray:
+def pattern_counts(scaled_bases: np.ndarray, rank_rtol: float, pitch_rtol: float, zero_floor: float = 1e-12,
+                   angular_svd: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Counts (translations, pure rotations, screws) of the canonical bases of many twist systems.
 
     The counting part of :func:`canonical_screw_basis`, for a batch of systems of one
@@ -273,6 +273,8 @@ def pattern_counts(scaled_bases: np.ndarray, rank_rtol: float, pitch_rtol: float
         pitch_rtol: scaled pitch below which a screw counts as pitch 0.
         zero_floor: absolute floor under which a coupling of rotations and
             translations counts as absent (:data:`cdof.screws.ZERO_FLOOR`).
+        angular_svd: the full SVD ``(U (B, M, M), s (B, min(M, 3)), Vt (B, 3, 3))`` of
+            the angular parts ``scaled_bases[:, :, :3]`` when the caller has it.
 
     Returns:
         (B, 3) integer counts ``(T, R, H)`` adding up to M.
@@ -292,7 +294,8 @@ def pattern_counts(scaled_bases: np.ndarray, rank_rtol: float, pitch_rtol: float
     out = np.zeros((B, 3), dtype=int)
     if B == 0 or M == 0:
         return out
-    Uq, sq, Vq = np.linalg.svd(Q[:, :, :3], full_matrices=True)  # (B, M, M), (B, min(M, 3)), (B, 3, 3)
+    Uq, sq, Vq = (np.linalg.svd(Q[:, :, :3], full_matrices=True) if angular_svd is None
+                  else angular_svd)  # (B, M, M), (B, min(M, 3)), (B, 3, 3)
     r_all = np.count_nonzero(sq > max(rank_rtol, pitch_rtol), axis=1)  # as canonical_screw_basis
     for r in np.unique(r_all):
         r = int(r)
