@@ -262,6 +262,65 @@ def _free_from_union(vecs: np.ndarray, d: np.ndarray) -> np.ndarray:
     return out
 
 
+def _union_of_reciprocals(bases: list[np.ndarray], counts: list[int] | None, full: np.ndarray | None,
+                          rtol: float, free: bool):
+    """The union of the chains' reciprocal screws: (relative singular values (B, 6), rank
+    (B,), free end-effector twists (B, 6, 6) (first ``6 - rank`` rows; None without ``free``)).
+
+    ``bases``: per chain (B, 6, 6) reciprocal screws as rows, zero rows elsewhere. Where
+    ``full`` (B,) is True, chain ``i``'s are exactly its last ``counts[i]`` rows (a chain
+    of full rank): the stacked ``n = sum(counts)`` rows ``W`` (B, n, 6) are decomposed
+    through their ``n x n`` Gram matrix ``W W^T`` when ``n < 6`` (the same nonzero singular
+    values as ``W^T W``; none at all when ``n = 0``), and the free twists are ``PI`` times
+    the complement of the rows' span, from a complete QR of ``W^T`` where ``W`` has full
+    rank. Every other pose (or every pose, ``counts`` None) takes the 6 x 6 Gram matrix
+    of all the rows and its eigenvectors.
+
+    Example (three chains each with one reciprocal screw, the forces along x, y, z
+    through the origin: the three rotations about it are free):
+        >>> e = np.eye(6)
+        >>> bases = [np.concatenate([np.zeros((1, 5, 6)), e[None, i:i + 1]], axis=1) for i in range(3)]
+        >>> rel, rank, tw = _union_of_reciprocals(bases, [1, 1, 1], np.ones(1, dtype=bool), 1e-8, True)
+        >>> int(rank[0]), np.round(np.abs(tw[0, :3]).sum(axis=0), 12).tolist()
+        (3, [1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+    """
+    B = bases[0].shape[0] if bases else 0
+    rel = np.zeros((B, 6))
+    rank = np.zeros(B, dtype=int)
+    twists = np.zeros((B, 6, 6)) if free else None
+    n = sum(counts) if counts is not None else 6
+    compact = np.nonzero(full)[0] if counts is not None and full is not None and n < 6 else np.zeros(0, dtype=int)
+    if compact.size:
+        W = np.concatenate([b[compact, 6 - c:] for b, c in zip(bases, counts)], axis=1)  # (b, n, 6)
+        if n:
+            ev = np.linalg.eigvalsh(W @ W.transpose(0, 2, 1))[:, ::-1]
+            sv = np.sqrt(np.clip(ev, 0.0, None))
+            top = sv[:, :1]
+            rel[compact, :n] = np.where(top > ZERO_FLOOR, sv / np.where(top > 0, top, 1.0), sv)
+        rank[compact] = ranks_of(rel[compact], rtol)
+        if twists is not None:
+            ok = rank[compact] == n
+            at = compact[ok]
+            if at.size:
+                if n:
+                    Q = np.linalg.qr(W[ok].transpose(0, 2, 1), mode="complete")[0]  # (b, 6, 6)
+                    C = Q[:, :, n:].transpose(0, 2, 1)  # (b, 6 - n, 6) the complement, rows
+                else:
+                    C = np.broadcast_to(np.eye(6), (at.size, 6, 6))
+                twists[at, :6 - n] = np.concatenate([C[..., 3:], C[..., :3]], axis=-1)  # PI
+            low = compact[~ok]  # the union has lost a rank: its twists from the 6 x 6 eigenvectors
+            if low.size:
+                vecs = _union_rank([b[low] for b in bases], rtol, vectors=True)[2]
+                twists[low] = _free_from_union(vecs, rank[low])
+    rest = np.setdiff1d(np.arange(B), compact, assume_unique=True) if compact.size else np.arange(B)
+    if rest.size:
+        rel_r, rank_r, vecs = _union_rank([b[rest] for b in bases], rtol, vectors=free)
+        rel[rest], rank[rest] = rel_r, rank_r
+        if twists is not None and vecs is not None:
+            twists[rest] = _free_from_union(vecs, rank_r)
+    return rel, rank, twists
+
+
 def _null_twists(S_cols: np.ndarray, cycle_signs: np.ndarray, T: np.ndarray, rtol: float):
     """The twists a chain with loops of its own allows: its path rows ``T`` (B, k, 6)
     combined over the null space of its closure equations.
@@ -310,6 +369,11 @@ def _chain_counts(plan: CountPlan, S: np.ndarray, rtol: float, free: bool = True
     internal_l = np.zeros(B, dtype=int)
     chain_ranks = np.zeros((B, len(plan.chains)), dtype=int)
     ik = np.zeros(B, dtype=int)
+    # chains of full rank k <= 6 have exactly 6 - k reciprocal screws, the last rows of their bases
+    counts: list[int] | None = []
+    counts_l: list[int] | None = []
+    full = np.ones(B, dtype=bool)
+    full_l = np.ones(B, dtype=bool)
     for i, ch in enumerate(plan.chains):
         signs = ch.node_path_signs[plan.ee_node]
         keep = np.array([c not in locked for c in ch.cols])
@@ -326,6 +390,7 @@ def _chain_counts(plan: CountPlan, S: np.ndarray, rtol: float, free: bool = True
             spectra[f"chain{i}_closure_locked"] = rel_cl
             rel, basis, r = _null_svd(np.concatenate([T_null[..., 3:], T_null[..., :3]], axis=-1), rtol)
             rel_l, basis_l, r_l = _null_svd(np.concatenate([T_null_l[..., 3:], T_null_l[..., :3]], axis=-1), rtol)
+            counts = counts_l = None  # its number of reciprocal screws varies with the pose
         else:
             Q = None
             if 0 < kl < 6 and len(order) <= 6:  # one QR for the chain and its locked version
@@ -333,6 +398,13 @@ def _chain_counts(plan: CountPlan, S: np.ndarray, rtol: float, free: bool = True
                 Q, _ = np.linalg.qr(TP.transpose(0, 2, 1), mode="complete")
             rel, basis, r = _reciprocal_rows(T, rtol, Q)
             rel_l, basis_l, r_l = _reciprocal_rows(T[:, :kl], rtol, Q)
+            if counts is not None and counts_l is not None and k <= 6:
+                counts.append(6 - k)
+                counts_l.append(6 - kl)
+                full &= r == k
+                full_l &= r_l == kl
+            else:
+                counts = counts_l = None
         spectra[f"chain{i}"] = rel
         spectra[f"chain{i}_locked"] = rel_l
         bases.append(basis)
@@ -341,16 +413,15 @@ def _chain_counts(plan: CountPlan, S: np.ndarray, rtol: float, free: bool = True
         internal += k - r
         internal_l += kl - r_l
         ik += (k - r) - (kl - r_l)
-    rel_u, d, vecs = _union_rank(bases, rtol, vectors=free)
-    rel_ul, d_l, _ = _union_rank(bases_l, rtol, vectors=False)
+    rel_u, d, twists = _union_of_reciprocals(bases, counts, full, rtol, free)
+    rel_ul, d_l, _ = _union_of_reciprocals(bases_l, counts_l, full_l, rtol, False)
     spectra["union"] = rel_u
     spectra["union_locked"] = rel_ul
     M = 6 - d
     unc = 6 - d_l
     F = M + internal
     F_lock = unc + internal_l
-    return BatchCounts(F, M, d, chain_ranks, unc, ik, (F - F_lock) + unc, spectra,
-                       _free_from_union(vecs, d) if vecs is not None else None)
+    return BatchCounts(F, M, d, chain_ranks, unc, ik, (F - F_lock) + unc, spectra, twists)
 
 
 def _free_from_image(A: np.ndarray, BE: np.ndarray, rank_A: np.ndarray, M: np.ndarray) -> np.ndarray:
