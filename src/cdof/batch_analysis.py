@@ -288,10 +288,11 @@ def _union_of_reciprocals(bases: list[np.ndarray], counts: list[int] | None, ful
     rel = np.zeros((B, 6))
     rank = np.zeros(B, dtype=int)
     twists = np.zeros((B, 6, 6)) if free else None
-    n = sum(counts) if counts is not None else 6
+    per_chain = counts if counts is not None else [6] * len(bases)
+    n = sum(per_chain)
     compact = np.nonzero(full)[0] if counts is not None and full is not None and n < 6 else np.zeros(0, dtype=int)
     if compact.size:
-        W = np.concatenate([b[compact, 6 - c:] for b, c in zip(bases, counts)], axis=1)  # (b, n, 6)
+        W = np.concatenate([b[compact, 6 - c:] for b, c in zip(bases, per_chain)], axis=1)  # (b, n, 6)
         if n:
             ev = np.linalg.eigvalsh(W @ W.transpose(0, 2, 1))[:, ::-1]
             sv = np.sqrt(np.clip(ev, 0.0, None))

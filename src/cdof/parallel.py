@@ -62,6 +62,32 @@ def process_pool(jobs: int):
                                initializer=_one_thread)
 
 
+#: Pools started ahead of their :func:`ordered_map` by :func:`prestart`, by number of workers.
+_PRESTARTED: dict[int, Any] = {}
+
+
+def prestart(jobs: int, warm: Callable[[Any], Any] | None = None, arg: Any = None) -> None:
+    """Start the ``jobs - 1`` workers of a coming :func:`ordered_map` now, so that their
+    interpreters start while this process prepares the work; each first runs
+    ``warm(arg)`` (a module-level function: imports, a model read into the worker's
+    cache). Nothing for ``jobs <= 1``. The next :func:`ordered_map` with as many workers
+    uses the pool; :func:`discard_prestarted` stops one that was not used."""
+    workers = jobs - 1
+    if workers < 1 or workers in _PRESTARTED:
+        return
+    pool = process_pool(workers)
+    for _ in range(workers):  # a worker is spawned for each task that finds none idle
+        pool.submit(warm if warm is not None else _one_thread, *(() if warm is None else (arg,)))
+    _PRESTARTED[workers] = pool
+
+
+def discard_prestarted() -> None:
+    """Stop the workers of a :func:`prestart` that no :func:`ordered_map` used."""
+    while _PRESTARTED:
+        _, pool = _PRESTARTED.popitem()
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
 def ordered_map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> Iterator[Any]:
     """``fn(item)`` for every item, yielded in the order of ``items``, on ``jobs`` processes:
     this one and ``jobs - 1`` workers.
@@ -73,7 +99,8 @@ def ordered_map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> It
     next is not ready (so it works while the workers start). ``fn`` must be a
     module-level function (it is pickled by name) and a pure function of its item: where
     an item is computed does not change its result. At most ``3 * jobs`` results wait
-    for their turn.
+    for their turn. The first item is this process's (the workers are still starting:
+    :func:`prestart` starts them earlier).
     """
     items = list(items)
     if jobs <= 1 or len(items) <= 1:
@@ -81,11 +108,18 @@ def ordered_map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> It
             yield fn(item)
         return
     workers = min(jobs - 1, len(items) - 1)
-    with process_pool(workers) as pool:
+    pool = _PRESTARTED.pop(workers, None) or process_pool(workers)
+    discard_prestarted()  # one of another size is of no use now
+    with pool:
         in_flight: dict[int, Any] = {}
         results: dict[int, Any] = {}
-        next_item = next_yield = 0
         n = len(items)
+        next_item = next_yield = 1
+        while next_item <= min(2 * workers, n - 1):  # the workers queue the items after the first ...
+            in_flight[next_item] = pool.submit(fn, items[next_item])
+            next_item += 1
+        results[0] = fn(items[0])  # ... while this process computes the first
+        yield results.pop(0)
         while next_yield < n:
             for i in [i for i, f in in_flight.items() if f.done()]:
                 results[i] = in_flight.pop(i).result()
@@ -102,4 +136,5 @@ def ordered_map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> It
                 results[next_yield] = in_flight.pop(next_yield).result()
 
 
-__all__ = ["THREAD_VARIABLES", "default_jobs", "ordered_map", "process_pool", "resolve_jobs"]
+__all__ = ["THREAD_VARIABLES", "default_jobs", "discard_prestarted", "ordered_map", "prestart", "process_pool",
+           "resolve_jobs"]

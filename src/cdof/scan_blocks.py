@@ -45,7 +45,7 @@ from typing import Any, Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 
-from .errors import InputError
+from .errors import CdofError, InputError
 from .scanning import ScanAxis, ScanCounts, ScanResult, parse_vary
 
 #: Points per block, about: large enough that a block's start-up (load, nominal pose,
@@ -315,6 +315,19 @@ def _loaded_model(job: ScanJob):
         _LOADED.clear()  # one model at a time
         _LOADED[key] = load(job.model, job.loops, job.actuated, None)
     return _LOADED[key]
+
+
+def warm_worker(files: tuple[str, str | None, tuple[str, ...] | None]) -> None:
+    """A worker's start ahead of its blocks (:func:`cdof.parallel.prestart`): the scan's
+    modules imported and the model ``(file, sidecar, actuators)`` read into the cache of
+    :func:`_loaded_model` (a file that does not load is left to the blocks to report)."""
+    from . import finite_mobility, scanning  # noqa: F401  (imported for their start-up cost)
+
+    model, loops, actuated = files
+    try:
+        _loaded_model(ScanJob(model, model_sha256(model, loops), (), loops, None, actuated))
+    except Exception:  # noqa: BLE001  the parent reports the model's faults
+        _LOADED.clear()
 
 
 def run_block(job: ScanJob, block: Block, keep_result: bool = True) -> BlockOutput:
@@ -880,12 +893,41 @@ def run_command(args, warnings_hook=None) -> int:
     ``--force``; ``--out`` is locked while the scan runs. ``--resume`` keeps the complete
     blocks of the file (its header must record this model and these options).
     """
-    from . import scan_files
     from .cli import model_options
+    from .parallel import discard_prestarted
+
+    opts = model_options(args)
+    _prestart_workers(args, opts)
+    try:
+        return _run_command(args, opts, warnings_hook)
+    finally:
+        discard_prestarted()
+
+
+def _prestart_workers(args, opts) -> None:
+    """Start the worker processes of a local scan of more than one block now, while this
+    process loads the model and prepares the file (:func:`cdof.parallel.prestart`)."""
+    from .parallel import prestart, resolve_jobs
+
+    if args.scheduler is not None or getattr(args, "resume", False):
+        return
+    try:
+        jobs = resolve_jobs(args.jobs)
+        blocks = plan_blocks([parse_vary(v) for v in args.vary])
+    except CdofError:
+        return  # the preparation reports it
+    if jobs > 1 and len(blocks) > 1 and os.path.isfile(os.fspath(args.model)):
+        loops = None if args.loops is None else os.fspath(args.loops)
+        prestart(min(jobs, len(blocks)), warm_worker,
+                 (os.fspath(args.model), loops, None if opts.actuated is None else tuple(opts.actuated)))
+
+
+def _run_command(args, opts, warnings_hook) -> int:
+    """:func:`run_command` once the workers are starting."""
+    from . import scan_files
     from .printable import printable
     from .scan_command import prepare, summary_lines
 
-    opts = model_options(args)
     _, axes, loaded = prepare(args, warnings_hook)
     ee = opts.end_effectors[0] if opts.end_effectors else None
     use_limits = not getattr(args, "ignore_limits", False)

@@ -1,0 +1,43 @@
+"""The ordered process map behind ``--jobs`` (``cdof.parallel``): order, who computes what,
+and workers started ahead of their map."""
+
+from __future__ import annotations
+
+import os
+
+from cdof import parallel
+
+
+def _item_and_pid(item: int) -> tuple[int, int]:
+    return item, os.getpid()
+
+
+def _warm(tag: str) -> str:
+    return tag
+
+
+def test_results_in_order_and_the_first_item_here():
+    out = list(parallel.ordered_map(_item_and_pid, list(range(7)), 2))
+    assert [i for i, _ in out] == list(range(7))
+    assert out[0][1] == os.getpid()  # the workers are still starting: this process takes the first item
+    assert any(pid != os.getpid() for _, pid in out)  # and a worker takes some
+
+
+def test_a_prestarted_pool_serves_the_next_map_and_is_gone_after():
+    parallel.prestart(2, _warm, "ready")
+    assert 1 in parallel._PRESTARTED
+    started = set(parallel._PRESTARTED[1]._processes)  # spawned by the warm-up tasks
+    out = list(parallel.ordered_map(_item_and_pid, list(range(5)), 2))
+    assert [i for i, _ in out] == list(range(5))
+    assert not parallel._PRESTARTED
+    workers = {pid for _, pid in out if pid != os.getpid()}
+    assert workers and workers <= started  # the prestarted pool's worker did them
+
+
+def test_an_unused_prestarted_pool_is_discarded():
+    parallel.prestart(2)
+    parallel.prestart(1)  # one job: no worker, nothing started
+    assert list(parallel._PRESTARTED) == [1]
+    parallel.discard_prestarted()
+    assert not parallel._PRESTARTED
+    assert list(parallel.ordered_map(_item_and_pid, [3], 2)) == [(3, os.getpid())]
