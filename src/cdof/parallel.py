@@ -111,29 +111,82 @@ def ordered_map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> It
     pool = _PRESTARTED.pop(workers, None) or process_pool(workers)
     discard_prestarted()  # one of another size is of no use now
     with pool:
-        in_flight: dict[int, Any] = {}
-        results: dict[int, Any] = {}
-        n = len(items)
-        next_item = next_yield = 1
-        while next_item <= min(2 * workers, n - 1):  # the workers queue the items after the first ...
-            in_flight[next_item] = pool.submit(fn, items[next_item])
-            next_item += 1
-        results[0] = fn(items[0])  # ... while this process computes the first
-        yield results.pop(0)
-        while next_yield < n:
-            for i in [i for i, f in in_flight.items() if f.done()]:
-                results[i] = in_flight.pop(i).result()
-            while len(in_flight) < 2 * workers and next_item < n and len(results) + len(in_flight) < 3 * jobs:
-                in_flight[next_item] = pool.submit(fn, items[next_item])
-                next_item += 1
-            if next_yield in results:
-                yield results.pop(next_yield)
-                next_yield += 1
-            elif next_item < n and len(results) + len(in_flight) < 3 * jobs:
-                results[next_item] = fn(items[next_item])  # this process works too
-                next_item += 1
-            else:
-                results[next_yield] = in_flight.pop(next_yield).result()
+        yield from _Dispatch(fn, items, jobs, workers, pool).results()
+
+
+class _Dispatch:
+    """The items of one :func:`ordered_map`, handed out one at a time.
+
+    Each worker has one item at a time: when it finishes one, the pool's result thread
+    hands it the next unclaimed item at once (a future's done-callback), so a worker
+    never waits for this process, which may be busy with an item of its own. This
+    process takes the next unclaimed item whenever the result due next is not ready,
+    and waits only when every item is claimed. No item is claimed more than
+    ``3 * jobs`` places ahead of the next one due (bounded memory); a worker stopped
+    by that bound is handed an item again as the results are yielded.
+    """
+
+    def __init__(self, fn: Callable[[Any], Any], items: list, jobs: int, workers: int, pool: Any):
+        import threading
+
+        self.fn, self.items, self.pool = fn, items, pool
+        self.n, self.ahead, self.workers = len(items), 3 * jobs, workers
+        self.lock = threading.RLock()  # a callback may run at once, inside _hand_out
+        self.next_claim = self.next_yield = 0
+        self.futures: dict[int, Any] = {}
+        self.mine: dict[int, Any] = {}
+        self.idle = workers
+        self.closing = False
+
+    def _claim(self) -> int | None:
+        """The next unclaimed item within the bound (under the lock), or None."""
+        if self.next_claim < self.n and self.next_claim - self.next_yield < self.ahead:
+            self.next_claim += 1
+            return self.next_claim - 1
+        return None
+
+    def _hand_out(self, _done: Any = None) -> None:
+        """Give a worker its next item (as a done-callback: the worker that finished)."""
+        with self.lock:
+            if _done is not None:
+                self.idle += 1
+            while self.idle and not self.closing:
+                i = self._claim()
+                if i is None:
+                    return
+                try:
+                    fut = self.pool.submit(self.fn, self.items[i])
+                except RuntimeError:  # the pool is shutting down (an item failed)
+                    return
+                self.idle -= 1
+                self.futures[i] = fut
+                fut.add_done_callback(self._hand_out)
+
+    def results(self) -> Iterator[Any]:
+        try:
+            with self.lock:
+                first = self._claim()  # this process takes the first item: the workers are still starting
+            self._hand_out()
+            assert first == 0
+            self.mine[0] = self.fn(self.items[0])
+            while self.next_yield < self.n:
+                due = self.next_yield
+                with self.lock:
+                    fut = self.futures.get(due)
+                    ready = due in self.mine or (fut is not None and fut.done())
+                    mine = None if ready else self._claim()
+                if mine is not None:
+                    self.mine[mine] = self.fn(self.items[mine])  # this process works too
+                    continue
+                out = self.mine.pop(due) if due in self.mine else self.futures[due].result()
+                with self.lock:
+                    self.futures.pop(due, None)
+                    self.next_yield += 1
+                self._hand_out()  # a worker held back by the bound may go on
+                yield out
+        finally:
+            with self.lock:
+                self.closing = True
 
 
 __all__ = ["THREAD_VARIABLES", "default_jobs", "discard_prestarted", "ordered_map", "prestart", "process_pool",
