@@ -4,6 +4,7 @@ and workers started ahead of their map."""
 from __future__ import annotations
 
 import os
+import time
 
 from cdof import parallel
 
@@ -41,3 +42,37 @@ def test_an_unused_prestarted_pool_is_discarded():
     parallel.discard_prestarted()
     assert not parallel._PRESTARTED
     assert list(parallel.ordered_map(_item_and_pid, [3], 2)) == [(3, os.getpid())]
+
+
+def _fails_on_three(item: int) -> int:
+    if item == 3:
+        raise ValueError("item 3")
+    return item
+
+
+def test_a_failing_item_raises_in_order_and_nothing_hangs():
+    import pytest
+
+    got = []
+    with pytest.raises(ValueError, match="item 3"):
+        for r in parallel.ordered_map(_fails_on_three, list(range(8)), 2):
+            got.append(r)
+    assert got == [0, 1, 2]  # every item before the failed one, in order
+
+
+def test_no_item_is_claimed_far_ahead_of_the_one_due():
+    from concurrent.futures import ThreadPoolExecutor
+
+    claimed = []
+
+    def record(item: int) -> int:
+        claimed.append(item)
+        return item
+
+    got = []
+    with ThreadPoolExecutor(1) as pool:
+        for r in parallel._Dispatch(record, list(range(60)), 2, 1, pool).results():
+            time.sleep(0.002)  # a slow consumer: the worker would run ahead without the bound
+            assert max(claimed) - r <= 3 * 2
+            got.append(r)
+    assert got == list(range(60)) and sorted(claimed) == list(range(60))  # each item once

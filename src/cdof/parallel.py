@@ -162,13 +162,20 @@ class _Dispatch:
                 self.futures[i] = fut
                 fut.add_done_callback(self._hand_out)
 
+    def _compute(self, i: int) -> None:
+        """Item ``i`` in this process; its failure is raised when it is due, as a worker's."""
+        try:
+            self.mine[i] = (self.fn(self.items[i]), None)
+        except Exception as exc:  # noqa: BLE001  re-raised in order
+            self.mine[i] = (None, exc)
+
     def results(self) -> Iterator[Any]:
         try:
             with self.lock:
                 first = self._claim()  # this process takes the first item: the workers are still starting
             self._hand_out()
             assert first == 0
-            self.mine[0] = self.fn(self.items[0])
+            self._compute(0)
             while self.next_yield < self.n:
                 due = self.next_yield
                 with self.lock:
@@ -176,9 +183,14 @@ class _Dispatch:
                     ready = due in self.mine or (fut is not None and fut.done())
                     mine = None if ready else self._claim()
                 if mine is not None:
-                    self.mine[mine] = self.fn(self.items[mine])  # this process works too
+                    self._compute(mine)  # this process works too
                     continue
-                out = self.mine.pop(due) if due in self.mine else self.futures[due].result()
+                if due in self.mine:
+                    out, failure = self.mine.pop(due)
+                    if failure is not None:
+                        raise failure
+                else:
+                    out = self.futures[due].result()
                 with self.lock:
                     self.futures.pop(due, None)
                     self.next_yield += 1
