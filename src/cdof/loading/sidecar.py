@@ -111,10 +111,10 @@ def find_sidecar(urdf_path: str | os.PathLike) -> str | None:
 
 def read_sidecar(data: bytes | str, label: str, problems: Problems) -> Sidecar | None:
     """Parse and syntax-check a sidecar; None when it is not usable (problem recorded)."""
-    from .safe_yaml import parse_yaml  # lazy: yaml only for a model with a sidecar
+    from .plain_yaml import read_yaml  # PyYAML only for a sidecar beyond plain key: value lines
 
     try:
-        doc = parse_yaml(data, label)
+        doc = read_yaml(data, label)
     except InputError as exc:
         problems.add(exc)
         return None
