@@ -75,16 +75,22 @@ def prestart(jobs: int, warm: Callable[[Any], Any] | None = None, arg: Any = Non
     workers = jobs - 1
     if workers < 1 or workers in _PRESTARTED:
         return
+    _PRESTARTED[workers] = _started(workers, warm, arg)
+
+
+def _started(workers: int, warm: Callable[[Any], Any] | None = None, arg: Any = None) -> tuple[Any, list]:
+    """A pool of ``workers`` being spawned, and one warm-up task per worker (``warm(arg)``,
+    or nothing but the start): its futures say when a worker is ready."""
     pool = process_pool(workers)
-    for _ in range(workers):  # a worker is spawned for each task that finds none idle
-        pool.submit(warm if warm is not None else _one_thread, *(() if warm is None else (arg,)))
-    _PRESTARTED[workers] = pool
+    # a worker is spawned for each task that finds none idle
+    futures = [pool.submit(warm, arg) if warm is not None else pool.submit(_one_thread) for _ in range(workers)]
+    return pool, futures
 
 
 def discard_prestarted() -> None:
     """Stop the workers of a :func:`prestart` that no :func:`ordered_map` used."""
     while _PRESTARTED:
-        _, pool = _PRESTARTED.popitem()
+        _, (pool, _) = _PRESTARTED.popitem()
         pool.shutdown(wait=False, cancel_futures=True)
 
 
@@ -93,14 +99,13 @@ def ordered_map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> It
     this one and ``jobs - 1`` workers.
 
     With ``jobs == 1`` (or a single item) everything runs in this process, with no
-    pool started. Otherwise the workers take the items in order, each with a second one
-    queued behind the one it works on (so that it never waits for this process to hand
-    it the next), and this process computes the next item itself whenever the result due
-    next is not ready (so it works while the workers start). ``fn`` must be a
-    module-level function (it is pickled by name) and a pure function of its item: where
-    an item is computed does not change its result. At most ``3 * jobs`` results wait
-    for their turn. The first item is this process's (the workers are still starting:
-    :func:`prestart` starts them earlier).
+    pool started. Otherwise each worker, once started, takes the next unclaimed item
+    as soon as it is free, and this process computes the next unclaimed item itself
+    whenever the result due next is not ready (the first item is always its own: the
+    workers are still starting; :func:`prestart` starts them earlier); see
+    :class:`_Dispatch`. ``fn`` must be a module-level function (it is pickled by name)
+    and a pure function of its item: where an item is computed does not change its
+    result. No item is claimed more than ``3 * jobs`` places ahead of the one due.
     """
     items = list(items)
     if jobs <= 1 or len(items) <= 1:
@@ -108,35 +113,37 @@ def ordered_map(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> It
             yield fn(item)
         return
     workers = min(jobs - 1, len(items) - 1)
-    pool = _PRESTARTED.pop(workers, None) or process_pool(workers)
+    pool, ready = _PRESTARTED.pop(workers, None) or _started(workers)
     discard_prestarted()  # one of another size is of no use now
     with pool:
-        yield from _Dispatch(fn, items, jobs, workers, pool).results()
+        yield from _Dispatch(fn, items, jobs, pool, ready).results()
 
 
 class _Dispatch:
     """The items of one :func:`ordered_map`, handed out one at a time.
 
-    Each worker has one item at a time: when it finishes one, the pool's result thread
-    hands it the next unclaimed item at once (a future's done-callback), so a worker
-    never waits for this process, which may be busy with an item of its own. This
-    process takes the next unclaimed item whenever the result due next is not ready,
-    and waits only when every item is claimed. No item is claimed more than
+    Each worker has one item at a time, from the moment it has started (its warm-up
+    task done): when it finishes one, the pool's result thread hands it the next
+    unclaimed item at once (a future's done-callback), so a worker never waits for this
+    process, which may be busy with an item of its own, and this process never waits
+    for a worker still starting. This process takes the next unclaimed item whenever
+    the result due next is not ready, and waits only when every item is claimed. No item is claimed more than
     ``3 * jobs`` places ahead of the next one due (bounded memory); a worker stopped
     by that bound is handed an item again as the results are yielded.
     """
 
-    def __init__(self, fn: Callable[[Any], Any], items: list, jobs: int, workers: int, pool: Any):
+    def __init__(self, fn: Callable[[Any], Any], items: list, jobs: int, pool: Any, ready: list):
         import threading
 
         self.fn, self.items, self.pool = fn, items, pool
-        self.n, self.ahead, self.workers = len(items), 3 * jobs, workers
+        self.n, self.ahead = len(items), 3 * jobs
         self.lock = threading.RLock()  # a callback may run at once, inside _hand_out
         self.next_claim = self.next_yield = 0
         self.futures: dict[int, Any] = {}
         self.mine: dict[int, Any] = {}
-        self.idle = workers
+        self.idle = 0  # workers ready for an item: each warm-up task done frees one
         self.closing = False
+        self.ready = ready
 
     def _claim(self) -> int | None:
         """The next unclaimed item within the bound (under the lock), or None."""
@@ -173,7 +180,8 @@ class _Dispatch:
         try:
             with self.lock:
                 first = self._claim()  # this process takes the first item: the workers are still starting
-            self._hand_out()
+            for fut in self.ready:  # a worker gets items once it has started (its warm-up done)
+                fut.add_done_callback(self._hand_out)
             assert first == 0
             self._compute(0)
             while self.next_yield < self.n:

@@ -606,12 +606,25 @@ def read_kept_blocks(path: str | os.PathLike, blocks: Sequence[Block]) -> KeptBl
 Runner = Callable[[ScanJob, list[Block], bool], Iterator[BlockOutput]]
 
 
+#: Fewest blocks a local scan spreads over worker processes: a worker starts in about
+#: the time of one block, so with fewer this process alone is as fast.
+MIN_PARALLEL_BLOCKS = 3
+
+
+def local_jobs(jobs: int, n_blocks: int) -> int:
+    """The processes a local scan of ``n_blocks`` blocks uses given ``--jobs``: ``jobs``,
+    but one when the blocks are fewer than :data:`MIN_PARALLEL_BLOCKS` (the file is the
+    same for every number)."""
+    return jobs if n_blocks >= MIN_PARALLEL_BLOCKS else 1
+
+
 def local_runner(jobs: int) -> Runner:
-    """Run the blocks on ``jobs`` local processes (this process for ``jobs == 1``), in order."""
+    """Run the blocks on ``jobs`` local processes (this process for ``jobs == 1``, or for a
+    scan of fewer than :data:`MIN_PARALLEL_BLOCKS` blocks), in order."""
     from .parallel import ordered_map
 
     def run(job: ScanJob, blocks: list[Block], keep: bool) -> Iterator[BlockOutput]:
-        yield from ordered_map(run_block_task, [(job, b, keep) for b in blocks], jobs)
+        yield from ordered_map(run_block_task, [(job, b, keep) for b in blocks], local_jobs(jobs, len(blocks)))
 
     return run
 
@@ -858,7 +871,8 @@ def scan_in_blocks(model: str | os.PathLike, vary: Sequence[ScanAxis | str], *, 
         runner, where = dask_runner(scheduler)
     else:
         n = resolve_jobs(jobs)
-        runner, where = local_runner(n), f"on {n} process{'es' if n > 1 else ''}"
+        used = local_jobs(n, len(todo))
+        runner, where = local_runner(n), f"on {used} process{'es' if used > 1 else ''}"
     on_block = _progress_printer(sys.stderr, len(blocks), where) if show else None
     try:
         if out and not force and not kept:
@@ -916,7 +930,8 @@ def _prestart_workers(args, opts) -> None:
         blocks = plan_blocks([parse_vary(v) for v in args.vary])
     except CdofError:
         return  # the preparation reports it
-    if jobs > 1 and len(blocks) > 1 and os.path.isfile(os.fspath(args.model)):
+    jobs = local_jobs(jobs, len(blocks))
+    if jobs > 1 and os.path.isfile(os.fspath(args.model)):
         loops = None if args.loops is None else os.fspath(args.loops)
         prestart(min(jobs, len(blocks)), warm_worker,
                  (os.fspath(args.model), loops, None if opts.actuated is None else tuple(opts.actuated)))
