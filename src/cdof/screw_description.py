@@ -309,9 +309,14 @@ def pattern_counts(scaled_bases: np.ndarray, rank_rtol: float, pitch_rtol: float
         V = np.einsum("bmi,bmj->bij", U[:, :, :r], Qr[:, :, 3:]) / sv[:, :r, None]  # (b, r, 3)
         if T:
             t_vectors = np.einsum("bmi,bmj->bij", U[:, :, r:], Qr[:, :, 3:])  # (b, T, 3)
-            Td = np.linalg.svd(t_vectors, full_matrices=False)[2]  # (b, T, 3) orthonormal
+            if T == 1:  # one translation (unit: a pure translation of the orthonormal rows): its direction
+                Td = t_vectors / np.linalg.norm(t_vectors, axis=2, keepdims=True)
+            else:
+                Td = np.linalg.svd(t_vectors, full_matrices=False)[2]  # (b, T, 3) orthonormal
             V = V - np.einsum("bij,bkj,bkl->bil", V, Td, Td)
-            K = np.linalg.svd(np.einsum("bti,bri->btr", Td, E), compute_uv=False)  # (b, min(T, r))
+            TE = np.einsum("bti,bri->btr", Td, E)
+            # (b, min(T, r)) singular values; of one row, its norm
+            K = np.linalg.norm(TE, axis=2) if T == 1 else np.linalg.svd(TE, compute_uv=False)
             coupled = np.any((K > 1e-9 * K[:, :1]) & (K > zero_floor), axis=1)
         else:
             coupled = np.zeros(rows.size, dtype=bool)
