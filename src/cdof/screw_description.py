@@ -315,8 +315,9 @@ def pattern_counts(scaled_bases: np.ndarray, rank_rtol: float, pitch_rtol: float
                 Td = np.linalg.svd(t_vectors, full_matrices=False)[2]  # (b, T, 3) orthonormal
             V = V - np.einsum("bij,bkj,bkl->bil", V, Td, Td)
             TE = np.einsum("bti,bri->btr", Td, E)
-            # (b, min(T, r)) singular values; of one row, its norm
-            K = np.linalg.norm(TE, axis=2) if T == 1 else np.linalg.svd(TE, compute_uv=False)
+            # (b, min(T, r)) singular values; of one row or one column, its norm
+            K = (np.linalg.norm(TE, axis=2) if T == 1 else np.linalg.norm(TE, axis=1) if r == 1
+                 else np.linalg.svd(TE, compute_uv=False))
             coupled = np.any((K > 1e-9 * K[:, :1]) & (K > zero_floor), axis=1)
         else:
             coupled = np.zeros(rows.size, dtype=bool)
