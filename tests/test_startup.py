@@ -62,10 +62,18 @@ def test_check_of_a_plain_urdf_imports_no_yaml_nor_optional_parts(tmp_path):
     assert _offenders(modules, NEVER + ("yaml", "cdof.loading.safe_yaml", "json")) == []
 
 
-def test_check_with_a_sidecar_reads_yaml_but_nothing_optional():
+def test_check_with_a_plain_sidecar_reads_it_without_pyyaml(tmp_path):
     status, modules = _modules_after(["check", str(ROBOTS / "three_upu.urdf")])
     assert status == 0
-    assert "yaml" in modules  # the sidecar beside it (end-effector, expectations) was read
+    assert "cdof.loading.plain_yaml" in modules  # the sidecar beside it (end-effector, expectations) was read
+    assert _offenders(modules, NEVER + ("yaml", "cdof.loading.safe_yaml")) == []
+    # a sidecar beyond plain key: value lines (a list) is read by PyYAML
+    shutil.copy(ROBOTS / "three_upu.urdf", tmp_path / "three_upu.urdf")
+    text = (ROBOTS / "three_upu.yaml").read_text().replace("end_effector: platform", "end_effector:\n  - platform")
+    (tmp_path / "three_upu.yaml").write_text(text)
+    status, modules = _modules_after(["check", str(tmp_path / "three_upu.urdf")])
+    assert status == 0
+    assert "yaml" in modules and "cdof.loading.safe_yaml" in modules
     assert _offenders(modules, NEVER) == []
 
 

@@ -127,12 +127,13 @@ class _Dispatch:
     unclaimed item at once (a future's done-callback), so a worker never waits for this
     process, which may be busy with an item of its own, and this process never waits
     for a worker still starting. This process takes the next unclaimed item whenever
-    the result due next is not ready, and waits only when every item is claimed. No item is claimed more than
-    ``3 * jobs`` places ahead of the next one due (bounded memory); a worker stopped
-    by that bound is handed an item again as the results are yielded.
+    the result due next is not ready, and waits only when every item is claimed. No
+    item is claimed more than ``3 * jobs`` places ahead of the next one due (bounded
+    memory); a worker stopped by that bound is handed an item again as the results
+    are yielded.
     """
 
-    def __init__(self, fn: Callable[[Any], Any], items: list, jobs: int, pool: Any, ready: list):
+    def __init__(self, fn: Callable[[Any], Any], items: list, jobs: int, pool: Any, warm_ups: list):
         import threading
 
         self.fn, self.items, self.pool = fn, items, pool
@@ -143,7 +144,7 @@ class _Dispatch:
         self.mine: dict[int, Any] = {}
         self.idle = 0  # workers ready for an item: each warm-up task done frees one
         self.closing = False
-        self.ready = ready
+        self.warm_ups = warm_ups  # one future per worker: done when it has started
 
     def _claim(self) -> int | None:
         """The next unclaimed item within the bound (under the lock), or None."""
@@ -177,10 +178,11 @@ class _Dispatch:
             self.mine[i] = (None, exc)
 
     def results(self) -> Iterator[Any]:
+        """The items' results in order (this process computing its share meanwhile)."""
         try:
             with self.lock:
                 first = self._claim()  # this process takes the first item: the workers are still starting
-            for fut in self.ready:  # a worker gets items once it has started (its warm-up done)
+            for fut in self.warm_ups:  # a worker gets items once it has started (its warm-up done)
                 fut.add_done_callback(self._hand_out)
             assert first == 0
             self._compute(0)
