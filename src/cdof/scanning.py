@@ -928,11 +928,12 @@ class _Scanner:
         transitions: list[dict] = []
         if nt:
             pb = self.engine.evaluate(tx_lo)
-            closed = self.residual(pb.x) <= self.closed_rtol
+            res = self.residual(pb.x)
+            found = _engine_columns(self, pb)
             for j, (a, b) in enumerate(segs_t):
-                if not closed[j]:
+                if not res[j] <= self.closed_rtol:
                     continue
-                p = self._point(pb, j, tt_lo[j], "mode transition")
+                p = self._point(pb, j, tt_lo[j], "mode transition", found, res[j])
                 p.update(from_mode=int(mode[a]), to_mode=int(mode[b]), between=[int(G[a]), int(G[b])],
                          values_after={ax.joint: float(tt_hi[j][i]) for i, ax in enumerate(self.axes)})
                 transitions.append(p)
@@ -948,24 +949,31 @@ class _Scanner:
 
     def _describe_points(self, X: np.ndarray, targets: np.ndarray, where: str) -> list[dict]:
         pb = self.engine.evaluate(X)
-        closed = self.residual(pb.x) <= self.closed_rtol
+        res = self.residual(pb.x)
+        found = _engine_columns(self, pb)
         out = []
         for j in range(len(X)):
-            if not closed[j] or (pb.distance[j] > self.tol.refine_distance and not pb.kinds[j]):
+            if not res[j] <= self.closed_rtol or (pb.distance[j] > self.tol.refine_distance and not pb.kinds[j]):
                 continue  # not closed (no row), or a boundary that is not singular
-            out.append(self._point(pb, j, targets[j], where))
+            out.append(self._point(pb, j, targets[j], where, found, res[j]))
         return out
 
-    def _point(self, pb: PoseBatch, j: int, target: np.ndarray, where: str) -> dict:
+    def _point(self, pb: PoseBatch, j: int, target: np.ndarray, where: str,
+               found: tuple[dict[str, np.ndarray], list[ModeKey]], residual: float) -> dict:
         """A located point; its ``operation_mode`` is numbered later (:meth:`number_modes`),
-        in the order the points are written, its mode key kept until then under ``_key``."""
+        in the order the points are written, its mode key kept until then under ``_key``, and
+        its row's columns (``found`` of the batch ``pb``, see :func:`_engine_columns`; its
+        ``residual``) under ``_row`` (the located rows are written from them, not evaluated again)."""
         e = pb.end_effectors[0]
-        key = keys_of(pb)[j]
+        cols, keys = found
+        key = keys[j]
+        row = {name: arr[j] for name, arr in cols.items()}
+        row["residual"] = float(residual)
         return {"values": {a.joint: float(target[i]) for i, a in enumerate(self.axes)},
                 "kinds": pb.kinds[j] or ["near-singular"], "distance": float(pb.distance[j]),
                 "joint_values": pb.x[j].copy(), "where": where,
                 "ee_dof": int(e.counts.ee_dof[j]), "uncontrolled": int(pb.uncontrolled[j]),
-                "motion_pattern": key.motion_pattern, "operation_mode": -1, "_key": key}
+                "motion_pattern": key.motion_pattern, "operation_mode": -1, "_key": key, "_row": row}
 
     def number_modes(self, points: list[dict]) -> None:
         """Number the operation modes of located points, in this order (modes numbered as met)."""
@@ -973,6 +981,23 @@ class _Scanner:
             key = p.pop("_key", None)
             if key is not None:
                 p["operation_mode"] = self.modes.index(key)
+
+    def located_columns(self, points: list[dict]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """(residual (L,), every column of :data:`COLUMNS` but ``index``) of the located rows
+        ``points`` (their modes numbered, :meth:`number_modes`), from the columns each kept
+        when it was located (``_row``, dropped here): the same as :func:`_block_columns` at
+        their joint values (the engine's numbers of a pose do not depend on its batch)."""
+        rows = [p.pop("_row") for p in points]
+        err = np.array([r["residual"] for r in rows], dtype=float)
+        if not rows:
+            return err, _placed_columns(self, err, np.zeros(0, dtype=bool), None)
+        names = [k for k in rows[0] if k != "residual"]
+        got = {k: np.array([r[k] for r in rows] + [None], dtype=object)[:-1] if k in TEXT_COLUMNS
+               else np.array([r[k] for r in rows]) for k in names}
+        keys = [ModeKey(p["motion_pattern"], int(r["constraint_rank"])) for p, r in zip(points, rows)]
+        valid = err <= self.closed_rtol  # every located point closed (only those are kept)
+        return err, _placed_columns(self, err, valid, ({k: v[valid] for k, v in got.items()},
+                                                       [k for k, v in zip(keys, valid) if v]))
 
 
 class _Window:
@@ -1192,8 +1217,7 @@ def scan(model, vary: Sequence[ScanAxis | str], *, loops=None, end_effector: str
         sc.number_modes(located)  # as met: after every grid row, in the order the located rows are written
         LX = np.array([p["joint_values"] for p in located]).reshape(len(located), nv)
         LT = np.array([[p["values"][a.joint] for a in axes] for p in located]).reshape(len(located), len(axes))
-        lerr = sc.residual(LX)
-        lcols = _block_columns(sc, LX, lerr, lerr <= sc.closed_rtol)
+        lerr, lcols = sc.located_columns(located)
         if output:
             output.block([P + np.arange(len(located)), np.ones(len(located), dtype=int), LT]
                          + [lcols[name] for name in COLUMNS[1:]] + [LX])
@@ -1235,7 +1259,32 @@ def _result(sc: "_Scanner", axes: list[ScanAxis], values: np.ndarray, store: dic
 
 def _block_columns(sc: "_Scanner", X: np.ndarray, err: np.ndarray, valid: np.ndarray) -> dict[str, np.ndarray]:
     """Every column of a block's rows (see :data:`COLUMNS`), from the engine at the closed points."""
-    n = len(X)
+    rows = np.nonzero(valid)[0]
+    found = _engine_columns(sc, sc.engine.evaluate(X[rows])) if rows.size else None
+    return _placed_columns(sc, err, valid, found)
+
+
+def _engine_columns(sc: "_Scanner", pb: PoseBatch) -> tuple[dict[str, np.ndarray], list[ModeKey]]:
+    """The engine's columns of closed rows from their :class:`PoseBatch` (every column of
+    :data:`COLUMNS` but ``closed``, ``residual`` and ``operation_mode``), and their mode keys."""
+    e = pb.end_effectors[0]
+    cols: dict[str, np.ndarray] = {
+        "within_limits": pb.within_limits.astype(int), "mobility": pb.mobility, "finite_mobility": pb.finite_mobility,
+        "ee_dof": e.counts.ee_dof, "constraint_rank": e.counts.constraint_rank, "uncontrolled": pb.uncontrolled,
+        "cdof": pb.cdof, "ik_motions": e.counts.ik_motions, "controlled": pb.controlled.astype(int),
+        "singular": pb.singular.astype(int), "distance": pb.distance}
+    keys = keys_of(pb)
+    cols["motion_pattern"] = np.array([k.motion_pattern for k in keys] + [None], dtype=object)[:-1]
+    cols["singularity"] = np.array(["+".join(k) for k in pb.kinds] + [None], dtype=object)[:-1]
+    return cols, keys
+
+
+def _placed_columns(sc: "_Scanner", err: np.ndarray, valid: np.ndarray,
+                    found: tuple[dict[str, np.ndarray], list[ModeKey]] | None) -> dict[str, np.ndarray]:
+    """Every column of :data:`COLUMNS` (but ``index``) of ``n`` rows, ``found`` (from
+    :func:`_engine_columns`) holding the closed ones' (``valid``, in order); the others
+    are the failed rows' (-1, "no-closure"). Operation modes numbered by ``sc.modes`` in row order."""
+    n = len(err)
     rows = np.nonzero(valid)[0]
     cols: dict[str, np.ndarray] = {
         "closed": valid.astype(int), "residual": err, "within_limits": np.zeros(n, dtype=int),
@@ -1246,26 +1295,12 @@ def _block_columns(sc: "_Scanner", X: np.ndarray, err: np.ndarray, valid: np.nda
         cols[name] = np.full(n, -1, dtype=int)
     cols["controlled"] = np.zeros(n, dtype=int)
     cols["singular"] = np.zeros(n, dtype=int)
-    if rows.size == 0:
+    if rows.size == 0 or found is None:
         return cols
-    pb = sc.engine.evaluate(X[rows])
-    e = pb.end_effectors[0]
-    keys = keys_of(pb)
-    cols["within_limits"][rows] = pb.within_limits.astype(int)
-    cols["mobility"][rows] = pb.mobility
-    cols["finite_mobility"][rows] = pb.finite_mobility
-    cols["ee_dof"][rows] = e.counts.ee_dof
-    cols["constraint_rank"][rows] = e.counts.constraint_rank
-    cols["uncontrolled"][rows] = pb.uncontrolled
-    cols["cdof"][rows] = pb.cdof
-    cols["ik_motions"][rows] = e.counts.ik_motions
-    cols["controlled"][rows] = pb.controlled.astype(int)
-    cols["singular"][rows] = pb.singular.astype(int)
-    cols["distance"][rows] = pb.distance
-    for j, r in enumerate(rows):
-        cols["motion_pattern"][r] = keys[j].motion_pattern
-        cols["operation_mode"][r] = sc.modes.index(keys[j])
-        cols["singularity"][r] = "+".join(pb.kinds[j])
+    got, keys = found
+    for name, arr in got.items():
+        cols[name][rows] = arr
+    cols["operation_mode"][rows] = [sc.modes.index(k) for k in keys]
     return cols
 
 
