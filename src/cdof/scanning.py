@@ -384,6 +384,122 @@ def _behind(known: np.ndarray, col: int, spacing: int) -> np.ndarray:
     return np.array(nodes)
 
 
+class _BoundarySearch:
+    """The workspace boundary on S segments of a grid line at once: the last value of the
+    last varied joint where the loops still close, between a closed grid point and a
+    neighbour that does not close, every pose closed from the last closed one (the
+    branch followed).
+
+    Where the forward displacement folds (the free joints' closure Jacobian loses rank
+    there) the squared smallest relative singular value ``f = sigma^2`` of that Jacobian
+    (free columns scaled: rad, characteristic lengths) goes to zero linearly in the
+    joint's value ``s``: ``s = s* + c2 f + c3 f^(3/2) + ...`` (``f`` ~ the squared distance
+    along the curve to the fold). So the fold ``s*`` is extrapolated from the closed
+    points met (the secant in ``f`` from two, this three-term fit from three), and the
+    next value tried is short of it by twice the estimate's last change (at least
+    1e-3 of the gap, at most half): each step closes near the fold with a few Newton
+    iterations instead of halving the bracket. A value tried that does not close
+    shrinks the bracket from the far side, and the next step bisects it; where the
+    model gives no estimate inside the bracket (a boundary that is not a fold, or a
+    mechanism whose held joints leave a self-motion, ``model=False``) the step is the
+    bisection's. The search of a segment ends when the bracket is four units in the
+    last place wide, when the estimate is within two of the closed side, or after
+    ``cap`` steps (the bisection's count, a guard only).
+
+    Every row's steps depend on that row alone (the results do not depend on the batch).
+    """
+
+    def __init__(self, sc: "_Scanner", t_lo: np.ndarray, t_hi: np.ndarray, x_lo: np.ndarray, cap: int,
+                 behind: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
+        self.sc, self.cap = sc, cap
+        self.k = len(sc.axes) - 1
+        self.base = t_lo.copy()
+        self.s_lo, self.s_hi = t_lo[:, self.k].copy(), t_hi[:, self.k].copy()
+        self.x_lo = x_lo.copy()
+        S = len(self.s_lo)
+        self.model = bool(sc.determined)
+        self.f = sc.fold_measure(x_lo) if self.model else np.full(S, np.nan)
+        self.hist_s = np.full((S, 2), np.nan)  # the closed points before lo, nearest first
+        self.hist_f = np.full((S, 2), np.nan)
+        if behind is not None and self.model:  # the closed grid point before lo, where there is one
+            have, t_b, x_b = behind
+            if have.any():
+                self.hist_s[have, 0] = t_b[have, self.k]
+                self.hist_f[have, 0] = sc.fold_measure(x_b[have])
+        #: a closed pose this near the fold is singular by the engine's rank test, well clear of
+        #: its threshold: sigma_min / sigma_max <= rank_rtol / 100
+        self.f_stop = (sc.tol.rank_rtol / 100) ** 2
+        self.failed_last = np.zeros(S, dtype=bool)
+        self.steps = np.zeros(S, dtype=int)
+        self.active = np.ones(S, dtype=bool)
+        self.rows = np.zeros(0, dtype=int)
+        self.tried = np.zeros(0)
+
+    def _aim(self, rows: np.ndarray, f_target: np.ndarray) -> np.ndarray:
+        """Per row, the held value where the fit through its closed points (nearest first:
+        lo, then up to two before it) gives ``f = f_target`` (NaN where there is no fit)."""
+        s0, f0 = self.s_lo[rows], self.f[rows]
+        s1, f1 = self.hist_s[rows, 0], self.hist_f[rows, 0]
+        s2, f2 = self.hist_s[rows, 1], self.hist_f[rows, 1]
+        with np.errstate(all="ignore"):
+            est = np.where((f1 > f0) & (f0 > 0), s0 + (f_target - f0) * (s0 - s1) / (f0 - f1), np.nan)
+            three = np.isfinite(est) & (f2 > f1)
+            if three.any():
+                F = np.stack([f0, f1, f2], axis=1)[three]
+                A = np.stack([np.ones_like(F), F, F ** 1.5], axis=2)
+                Sv = np.stack([s0, s1, s2], axis=1)[three]
+                ok = np.isfinite(np.linalg.cond(A)) & (np.linalg.cond(A) < 1e14)
+                e3 = np.full(len(F), np.nan)
+                if ok.any():
+                    c = np.linalg.solve(A[ok], Sv[ok][:, :, None])[:, :, 0]
+                    ft = f_target[three][ok]
+                    e3[ok] = c[:, 0] + c[:, 1] * ft + c[:, 2] * ft ** 1.5
+                good = np.isfinite(e3) & ((e3 - s0[three]) * (est[three] - s0[three]) > 0)
+                est[np.nonzero(three)[0][good]] = e3[good]
+        return est
+
+    def propose(self) -> tuple[np.ndarray, np.ndarray]:
+        """(start poses (R, nv), held values (R, k)) of this step's tries (the active rows)."""
+        rows = np.nonzero(self.active)[0]
+        s_lo, s_hi = self.s_lo[rows], self.s_hi[rows]
+        width = s_hi - s_lo
+        ulp = np.spacing(np.maximum(np.abs(s_lo), np.abs(s_hi)))
+        t = s_lo + 0.5 * width
+        done = np.abs(width) <= 4 * ulp
+        if self.model:
+            done |= self.f[rows] <= self.f_stop
+            est = self._aim(rows, np.full(len(rows), 0.25 * self.f_stop))
+            gap = est - s_lo
+            inside = np.isfinite(est) & (gap * width > 0) & (np.abs(gap) < np.abs(width))
+            t = np.where(inside & ~self.failed_last[rows], est, t)
+        done |= (t == s_lo) | (t == s_hi) | (self.steps[rows] >= self.cap)
+        self.active[rows[done]] = False
+        self.rows, self.tried = rows[~done], t[~done]
+        targets = self.base[self.rows].copy()
+        targets[:, self.k] = self.tried
+        return self.x_lo[self.rows], targets
+
+    def update(self, x: np.ndarray, closed: np.ndarray) -> None:
+        """The tries' closed poses (R, nv) and whether each closed."""
+        rows, t = self.rows, self.tried
+        self.steps[rows] += 1
+        c = rows[closed]
+        if c.size:
+            self.hist_s[c, 1], self.hist_f[c, 1] = self.hist_s[c, 0], self.hist_f[c, 0]
+            self.hist_s[c, 0], self.hist_f[c, 0] = self.s_lo[c], self.f[c]
+            self.s_lo[c], self.x_lo[c] = t[closed], x[closed]
+            if self.model:
+                self.f[c] = self.sc.fold_measure(x[closed])
+        self.s_hi[rows[~closed]] = t[~closed]
+        self.failed_last[rows] = ~closed
+
+    def result(self) -> tuple[np.ndarray, np.ndarray]:
+        """(the last closed poses (S, nv), their held values (S, k))."""
+        t = self.base.copy()
+        t[:, self.k] = self.s_lo
+        return self.x_lo, t
+
+
 class _Scanner:
     """The state of one scan (mechanism, layout, plan, grid)."""
 
@@ -448,6 +564,19 @@ class _Scanner:
             return False
         sv = np.linalg.svd(Jf, compute_uv=False)
         return bool(sv[-1] > self.tol.rank_rtol * max(sv[0], 1e-300))
+
+    def fold_measure(self, X: np.ndarray) -> np.ndarray:
+        """(B,) ``(sigma_min / sigma_max)^2`` of the closure Jacobian's free columns (scaled as
+        in :meth:`_determined_at`) at the poses ``X`` (B, nv): zero where the held joints'
+        forward displacement folds, and there linear in the held values to first order."""
+        if len(X) == 0:
+            return np.zeros(0)
+        _, J = closure_residual_and_jacobian(self.layout, forward(self.layout, X), self.scale.length_scale_m)
+        Jf = (J * self._joint_units())[:, :, self.free]
+        if Jf.shape[2] == 0 or Jf.shape[1] < Jf.shape[2]:
+            return np.zeros(len(X))
+        sv = np.linalg.svd(Jf, compute_uv=False)
+        return (sv[:, -1] / np.maximum(sv[:, 0], 1e-300)) ** 2
 
     def _solve(self, x_start: np.ndarray, targets: np.ndarray, dense: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Close the loops at held values ``targets`` (B, k) from ``x_start`` (B, nv)."""
@@ -839,11 +968,14 @@ class _Scanner:
         lines, first_pair = self._segments(win, n_block)
         k_last = len(self.axes) - 1
         segs_b, segs_m, segs_t = [], [], []
+        behind_b = []  # per boundary segment, the grid point before its closed end (-1: none closed)
         for line in lines:
             for j in range(max(first_pair, 1), len(line)):
                 a, b = line[j - 1], line[j]
                 if ok[a] != ok[b]:
                     segs_b.append((a, b) if ok[a] else (b, a))
+                    c = j - 2 if ok[a] else j + 1
+                    behind_b.append(int(line[c]) if 0 <= c < len(line) and ok[line[c]] else -1)
             for j in range(max(first_pair - 1, 1), len(line) - 1):
                 i = line[j]
                 if ok[line[j - 1]] and ok[i] and ok[line[j + 1]] and distance[i] < self.tol.refine_distance and \
@@ -855,9 +987,9 @@ class _Scanner:
         if nb:
             good = np.array([a for a, _ in segs_b])
             bad = np.array([b for _, b in segs_b])
-            bt_lo = self.values[G[good]].copy()
-            bt_hi = self.values[G[bad]].copy()
-            bx_lo = X_all[good].copy()
+            bh = np.array(behind_b)
+            fold = _BoundarySearch(self, self.values[G[good]], self.values[G[bad]], X_all[good], iterations,
+                                   (bh >= 0, self.values[G[np.maximum(bh, 0)]], X_all[np.maximum(bh, 0)]))
         if nm:
             A = np.array([a for a, _, _ in segs_m])
             C = np.array([c for _, _, c in segs_m])
@@ -879,13 +1011,19 @@ class _Scanner:
             targets[:, k_last] = t
             return targets
 
-        for it in range(max(iterations if nb or nm else 0, transition_iterations if nt else 0)):
+        for it in range(max(iterations if nb or nm else 0, transition_iterations if nt else 0) + 1):
             starts, targets = [], []
-            run_b, run_m, run_t = nb and it < iterations, nm and it < iterations, nt and it < transition_iterations
+            run_m, run_t = nm and it < iterations, nt and it < transition_iterations
+            run_b = bool(nb) and fold.active.any()
             if run_b:
-                b_mid = 0.5 * (bt_lo + bt_hi)
-                starts.append(bx_lo)
-                targets.append(b_mid)
+                xb, tb = fold.propose()
+                run_b = len(xb) > 0
+            if not (run_b or run_m or run_t):
+                break
+            if run_b:
+                nb_run = len(xb)
+                starts.append(xb)
+                targets.append(tb)
             if run_m:
                 c1, c2 = hi - gold * (hi - lo), lo + gold * (hi - lo)
                 starts += [xa, xa]
@@ -898,10 +1036,8 @@ class _Scanner:
             closed = e <= self.closed_rtol
             k = 0
             if run_b:
-                c = closed[k:k + nb]
-                bt_lo[c], bx_lo[c] = b_mid[c], x[k:k + nb][c]
-                bt_hi[~c] = b_mid[~c]
-                k += nb
+                fold.update(x[k:k + nb_run], closed[k:k + nb_run])
+                k += nb_run
             if run_m:
                 x1, x2 = x[k:k + nm], x[k + nm:k + 2 * nm]
                 d12 = self.engine.distance_given(x[k:k + 2 * nm], ref + ref)
@@ -919,7 +1055,7 @@ class _Scanner:
                 other = ~same & ct
                 tt_hi[other] = t_mid[other]
                 tt_hi[~ct] = t_mid[~ct]
-        bounds = self._describe_points(bx_lo, bt_lo, "workspace boundary") if nb else []
+        bounds = self._describe_points(*fold.result(), "workspace boundary") if nb else []
         minima: list[dict] = []
         if nm:
             targets = with_last(0.5 * (lo + hi))
