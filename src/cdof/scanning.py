@@ -82,6 +82,11 @@ NOMINAL_WALKS = 2
 #: A point whose largest closure error (relative) stays above this has failed to close
 #: (the default :attr:`Tolerances.scan_closed_rtol`; each scan uses its own ``tol``).
 FAIL_RESIDUAL = Tolerances().scan_closed_rtol
+#: Gauss-Newton iterations of one closure at most (:meth:`_Scanner._solve`, :class:`_Rounds`).
+NEWTON_ITERATIONS = 25
+#: Iterations a round of :class:`_Rounds` (the closures of independent searches iterated
+#: together, each request leaving as soon as it is done).
+ROUND_ITERATIONS = 3
 #: Largest magnitude of a scanned joint value [rad or m] (as for numbers in the model files).
 MAX_JOINT_VALUE = 1e9
 #: Largest number of grid points of a scan (one axis or all together).
@@ -384,6 +389,55 @@ def _behind(known: np.ndarray, col: int, spacing: int) -> np.ndarray:
     return np.array(nodes)
 
 
+class _Rounds:
+    """Closure requests of independent sequential searches (grid lines walked anchor by
+    anchor, ...), iterated together in rounds of :data:`ROUND_ITERATIONS` Gauss-Newton
+    iterations: a request leaves as soon as it has closed to ``tol.closure_rtol`` or used
+    :data:`NEWTON_ITERATIONS`, so its search can make its next request while the slow ones
+    (a pose beyond a fold takes every iteration) are still iterating. Each request gets
+    exactly the iterations of one :meth:`_Scanner._solve` of it alone (a round goes on from
+    where the last stopped; a row's steps depend on that row alone), so the results are
+    those of solving the requests one search step at a time.
+    """
+
+    def __init__(self, sc: "_Scanner", dense: bool = False):
+        self.sc, self.dense = sc, dense
+        nv = sc.layout.nv
+        self.x = np.zeros((0, nv))
+        self.owner = np.zeros(0, dtype=int)
+        self.used = np.zeros(0, dtype=int)
+
+    def __len__(self) -> int:
+        return len(self.owner)
+
+    def add(self, x_start: np.ndarray, targets: np.ndarray, owner: np.ndarray) -> None:
+        """Requests: close from ``x_start`` (B, nv) at held values ``targets`` (B, k); ``owner`` (B,)
+        says whose they are (returned with the result)."""
+        x = np.array(x_start, dtype=float, copy=True)
+        x[:, self.sc.varied_idx] = targets
+        self.x = np.concatenate([self.x, x])
+        self.owner = np.concatenate([self.owner, np.asarray(owner, dtype=int)])
+        self.used = np.concatenate([self.used, np.zeros(len(x), dtype=int)])
+
+    def round(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One round; returns the requests done in it: (owner (D,), x (D, nv), residual (D,))."""
+        sc = self.sc
+        n = np.minimum(ROUND_ITERATIONS, NEWTON_ITERATIONS - self.used)
+        done = np.zeros(len(n), dtype=bool)
+        err = np.zeros(len(n))
+        for budget in np.unique(n):
+            rows = np.nonzero(n == budget)[0]
+            x, e = solve_closure(sc.layout, self.x[rows], sc.free, sc.scale.length_scale_m, tol=sc.tol.closure_rtol,
+                                 max_iterations=int(budget), dense=self.dense)
+            self.x[rows], err[rows] = x, e
+            self.used[rows] += budget
+            done[rows] = (e <= sc.tol.closure_rtol) | (self.used[rows] >= NEWTON_ITERATIONS)
+        out = (self.owner[done], self.x[done], err[done])
+        keep = ~done
+        self.x, self.owner, self.used = self.x[keep], self.owner[keep], self.used[keep]
+        return out
+
+
 class _BoundarySearch:
     """The workspace boundary on S segments of a grid line at once: the last value of the
     last varied joint where the loops still close, between a closed grid point and a
@@ -583,7 +637,7 @@ class _Scanner:
         x = np.array(x_start, dtype=float, copy=True)
         x[:, self.varied_idx] = targets
         return solve_closure(self.layout, x, self.free, self.scale.length_scale_m,
-                             tol=self.tol.closure_rtol, max_iterations=25, dense=dense)
+                             tol=self.tol.closure_rtol, max_iterations=NEWTON_ITERATIONS, dense=dense)
 
     def _units(self) -> np.ndarray:
         """Per varied joint, its unit for step sizes: 1 rad, or the characteristic length."""
@@ -739,20 +793,7 @@ class _Scanner:
             x, e = self._solve(X0[rows], targets[rows, 0])
             X[rows, h], err[rows, h] = x, e
         known[h] = True
-        for j, a in enumerate(anchors[1:], start=1):
-            prev = anchors[j - 1]
-            rows = np.nonzero(err[:, h + prev] <= self.closed_rtol)[0]
-            if rows.size:
-                nodes = _behind(known, h + prev, a - prev)
-                x0 = self._predict(X[rows][:, nodes], err[rows][:, nodes] <= self.closed_rtol,
-                                   (nodes - h).astype(float), float(a), 2)
-                x, e = self._solve(x0, targets[rows, a])
-                bad = e > self.closed_rtol
-                if bad.any():  # retry those lines in small steps from the previous anchor, together
-                    b_i = np.nonzero(bad)[0]
-                    x[b_i], e[b_i] = self.walk_many(X[rows[b_i], h + prev], targets[rows[b_i], a])
-                X[rows, h + a], err[rows, h + a] = x, e
-            known[h + a] = True
+        self._walk_anchors(X, err, known, targets, anchors, h)
         # bisection between anchors, every level at once
         intervals = [(anchors[j], anchors[j + 1]) for j in range(len(anchors) - 1) if anchors[j + 1] - anchors[j] > 1]
         while intervals:
@@ -791,6 +832,78 @@ class _Scanner:
             known[Mi] = True
             intervals = [iv for i, j in intervals for iv in ((i, (i + j) // 2), ((i + j) // 2, j)) if iv[1] - iv[0] > 1]
         return X[:, h:], err[:, h:]
+
+    def _walk_anchors(self, X: np.ndarray, err: np.ndarray, known: np.ndarray, targets: np.ndarray,
+                      anchors: list[int], h: int) -> None:
+        """The anchors of :meth:`solve_lines` (into ``X``, ``err`` at columns ``h + anchor``; ``known``
+        marked), each line on its own: an anchor is predicted from the line's anchors behind it
+        (:func:`_behind`, :meth:`_predict`: nodes the same for every line) and closed; one that
+        fails is walked to from the previous anchor in steps of at most :data:`ANCHOR_STEP`
+        (:meth:`walk_many`'s steps; a failed step leaves the anchor unclosed and ends the line).
+        The lines' closures run together in :class:`_Rounds`, a line making its next request as
+        soon as its last is done: the same poses as anchor by anchor for all lines at once,
+        without every line waiting for the slowest."""
+        R = X.shape[0]
+        A = len(anchors)
+        nodes = [np.zeros(0, dtype=int)]
+        for j in range(1, A):
+            nodes.append(_behind(known, h + anchors[j - 1], anchors[j] - anchors[j - 1]))
+            known[h + anchors[j]] = True
+        pos = np.ones(R, dtype=int)  # the anchor each line closes next
+        walking = np.zeros(R, dtype=bool)
+        w_from = np.zeros_like(X[:, 0])
+        w_start = np.zeros((R, len(self.varied_idx)))
+        w_n = np.zeros(R, dtype=int)
+        w_step = np.zeros(R, dtype=int)
+        ready = (err[:, h + anchors[0]] <= self.closed_rtol) & (A > 1)
+        rounds = _Rounds(self)
+        units = self._units()
+        while True:
+            for j in np.unique(pos[ready]):
+                rows = np.nonzero(ready & (pos == j))[0]
+                a, nd = anchors[j], nodes[j]
+                x0 = self._predict(X[rows][:, nd], err[rows][:, nd] <= self.closed_rtol, (nd - h).astype(float),
+                                   float(a), 2)
+                rounds.add(x0, targets[rows, a], rows)
+            ready[:] = False
+            if not len(rounds):
+                return
+            rows, x, e = rounds.round()
+            if rows.size == 0:
+                continue
+            a = np.array(anchors)[pos[rows]]
+            prev = np.array(anchors)[pos[rows] - 1]
+            ok = e <= self.closed_rtol
+            w = walking[rows]
+            # closed on the way: the anchor (a prediction's, or a walk's last step), or a walk's step
+            last = ok & (~w | (w_step[rows] >= w_n[rows]))
+            X[rows[last], h + a[last]], err[rows[last], h + a[last]] = x[last], e[last]
+            walking[rows[last]] = False
+            pos[rows[last]] += 1
+            ready[rows[last]] = pos[rows[last]] < A
+            on = ok & w & (w_step[rows] < w_n[rows])
+            if on.any():
+                r = rows[on]
+                w_step[r] += 1
+                tgt = targets[r, a[on]]
+                rounds.add(x[on], w_start[r] + (tgt - w_start[r]) * w_step[r, None] / w_n[r, None], r)
+            # a walk's step failed: the anchor stays unclosed (its start kept), the line ends
+            stop = ~ok & w
+            X[rows[stop], h + a[stop]], err[rows[stop], h + a[stop]] = w_from[rows[stop]], np.inf
+            walking[rows[stop]] = False
+            # a prediction failed: walk to the anchor from the previous one, as walk_many does
+            new = ~ok & ~w
+            if new.any():
+                r = rows[new]
+                xf = X[r, h + prev[new]]
+                tgt = targets[r, a[new]]
+                st = xf[:, self.varied_idx]
+                dist = np.abs((tgt - st) / units).max(axis=1, initial=0.0)
+                w_n[r] = np.maximum(1, np.ceil(dist / ANCHOR_STEP)).astype(int)
+                w_step[r] = 1
+                w_from[r], w_start[r] = xf, st
+                walking[r] = True
+                rounds.add(xf, st + (tgt - st) * 1 / w_n[r, None], r)
 
     def solve_grid(self, flat: np.ndarray, shape: tuple[int, ...], x_start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Close the points ``flat`` (C-ordered sub-grid of ``shape``) from ``x_start``.
