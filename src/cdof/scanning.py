@@ -60,6 +60,7 @@ import numpy as np
 from . import scan_files
 from .analysis import engine_for, screw_scale
 from .api import LoadedMechanism, assemble, load
+from .batch_analysis import ranks_of
 from .batch_kinematics import closure_residual_and_jacobian, forward, joint_values_from_q, solve_closure, tree_layout
 from .errors import InputError, UnknownName
 from .joint_limits import values_outside_limits
@@ -87,6 +88,22 @@ NEWTON_ITERATIONS = 25
 #: Iterations a round of :class:`_Rounds` (the closures of independent searches iterated
 #: together, each request leaving as soon as it is done).
 ROUND_ITERATIONS = 3
+#: The least fraction of the gap to the estimated fold a boundary search's try stays short
+#: of (see :class:`_BoundarySearch`).
+MARGIN_MIN = 1e-3
+#: A boundary search closing again at the same value goes on while each such closure
+#: lowers the fold measure below this fraction of what it was (see :class:`_BoundarySearch`).
+CREEP_RATIO = 0.99
+#: The fold's extended system (:meth:`_Scanner.solve_fold`): iterations at most, the
+#: forward-difference step [scaled units], the largest step [scaled units], and how small
+#: ``|J_f v|`` must be against J_f's largest singular value.
+FOLD_ITERATIONS = 8
+FOLD_FD_STEP = 1e-7
+FOLD_MAX_STEP = 0.05
+FOLD_NULL_RTOL = 1e-10
+#: A boundary search solves for the fold itself once the fold measure (sigma_min / sigma_max)^2
+#: at its closed pose is below this (see :class:`_BoundarySearch`).
+FOLD_START = 1e-6
 #: Largest magnitude of a scanned joint value [rad or m] (as for numbers in the model files).
 MAX_JOINT_VALUE = 1e9
 #: Largest number of grid points of a scan (one axis or all together).
@@ -480,9 +497,26 @@ class _BoundarySearch:
             if have.any():
                 self.hist_s[have, 0] = t_b[have, self.k]
                 self.hist_f[have, 0] = sc.fold_measure(x_b[have])
-        #: a closed pose this near the fold is singular by the engine's rank test, well clear of
-        #: its threshold: sigma_min / sigma_max <= rank_rtol / 100
-        self.f_stop = (sc.tol.rank_rtol / 100) ** 2
+        #: the search of a row ends at a closed pose whose distance to singularity (the
+        #: engine's, against the ranks of the segment's closed grid point, a regular pose:
+        #: were it not, the ranks would be too low and the distance too large, and the
+        #: search would only go on) is below ``rank_rtol / uncertain_gap``: singular by the
+        #: engine's rank test, clear of the band where its rank decisions are flagged
+        #: uncertain. It is checked where ``f`` has fallen below ``f_stop`` (first
+        #: ``d_stop^2``; a hundred times lower each time the distance is not yet that small)
+        self.d_stop = sc.tol.rank_rtol / sc.tol.uncertain_gap
+        self.f_stop = np.full(S, self.d_stop ** 2)
+        self.ref: list[dict[str, int]] = []
+        if self.model and S:
+            c = sc.engine.raw_counts(x_lo)[0][0]
+            ranks = {k: ranks_of(v, sc.tol.rank_rtol) for k, v in c.spectra.items()}
+            self.ref = [{k: int(v[b]) for k, v in ranks.items()} for b in range(S)]
+        #: the fraction of the gap to the fold estimate a try stays short of: ten times more
+        #: after each try that did not close (at most a half: the bisection's), a third less after one that did
+        self.margin = np.full(S, MARGIN_MIN)
+        self.f_before = np.full(S, np.inf)  # f before the row's last try
+        self.fold_tried = np.full(S, np.inf)  # f where the fold was last solved for (again at a hundredth)
+        self.s_a, self.s_b = self.s_lo.copy(), self.s_hi.copy()  # the segment's grid values
         self.failed_last = np.zeros(S, dtype=bool)
         self.steps = np.zeros(S, dtype=int)
         self.active = np.ones(S, dtype=bool)
@@ -519,33 +553,79 @@ class _BoundarySearch:
         width = s_hi - s_lo
         ulp = np.spacing(np.maximum(np.abs(s_lo), np.abs(s_hi)))
         t = s_lo + 0.5 * width
-        done = np.abs(width) <= 4 * ulp
+        done = np.zeros(len(rows), dtype=bool)
         if self.model:
-            done |= self.f[rows] <= self.f_stop
-            est = self._aim(rows, np.full(len(rows), 0.25 * self.f_stop))
+            done |= self._fold(rows)
+            near = np.nonzero(~done & (self.f[rows] <= self.f_stop[rows]))[0]
+            if near.size:
+                d = self.sc.engine.distance_given(self.x_lo[rows[near]], [self.ref[i] for i in rows[near]])
+                done[near] = d <= self.d_stop
+                self.f_stop[rows[near[~done[near]]]] *= 1e-2
+            est = self._aim(rows, 0.25 * self.f_stop[rows])
             gap = est - s_lo
-            inside = np.isfinite(est) & (gap * width > 0) & (np.abs(gap) < np.abs(width))
-            t = np.where(inside & ~self.failed_last[rows], est, t)
-        done |= (t == s_lo) | (t == s_hi) | (self.steps[rows] >= self.cap)
+            ahead = np.isfinite(est) & (gap * width > 0)  # the fold estimated on the bracket's side
+            aim = np.where(ahead & (np.abs(gap) < np.abs(width)), gap, width)  # the estimate, or the bracket's end
+            t = np.where(ahead, s_lo + aim * (1 - self.margin[rows]), t)
+        tight = (np.abs(width) <= 4 * ulp) | (t == s_lo) | (t == s_hi)
+        if self.model:
+            # the bracket closed on the fold but the pose is not yet singular: Gauss-Newton
+            # converges slowly there, so close again at lo from the last pose, while that
+            # lowers f by a tenth at least (the progress test)
+            creep = tight & ~done & (self.f[rows] <= CREEP_RATIO * self.f_before[rows])
+            t = np.where(creep, s_lo, t)
+            tight &= ~creep
+        done |= tight | (self.steps[rows] >= self.cap)
         self.active[rows[done]] = False
         self.rows, self.tried = rows[~done], t[~done]
+        self.f_before[self.rows] = self.f[self.rows]
         targets = self.base[self.rows].copy()
         targets[:, self.k] = self.tried
         return self.x_lo[self.rows], targets
+
+    def _fold(self, rows: np.ndarray) -> np.ndarray:
+        """Solve for the fold itself (:meth:`_Scanner.solve_fold`) on the rows whose closed pose
+        has come near one (``f <= FOLD_START``; again where ``f`` has fallen a hundredfold since
+        the last try); where it converges to a closed pose
+        within the segment, singular by the engine (distance below ``d_stop``), that is the
+        row's result. Returns, per row of ``rows``, whether it is done so."""
+        done = np.zeros(len(rows), dtype=bool)
+        try_ = np.nonzero(self.f[rows] <= np.minimum(FOLD_START, 1e-2 * self.fold_tried[rows]))[0]
+        if try_.size == 0:
+            return done
+        r = rows[try_]
+        self.fold_tried[r] = self.f[r]
+        x, ok = self.sc.solve_fold(self.x_lo[r])
+        t = x[:, self.sc.varied_idx[-1]]
+        lo, hi = np.minimum(self.s_a[r], self.s_b[r]), np.maximum(self.s_a[r], self.s_b[r])
+        ok &= (t >= lo) & (t <= hi)
+        ok &= self.sc.residual(x) <= self.sc.closed_rtol
+        if ok.any():
+            d = self.sc.engine.distance_given(x[ok], [self.ref[i] for i in r[ok]])
+            ok[np.nonzero(ok)[0][d > self.d_stop]] = False
+        a = r[ok]
+        self.s_lo[a], self.x_lo[a] = t[ok], x[ok]
+        self.f[a] = self.sc.fold_measure(x[ok])
+        done[try_[ok]] = True
+        return done
 
     def update(self, x: np.ndarray, closed: np.ndarray) -> None:
         """The tries' closed poses (R, nv) and whether each closed."""
         rows, t = self.rows, self.tried
         self.steps[rows] += 1
-        c = rows[closed]
+        moved = closed & (t != self.s_lo[rows])  # a new closed value (else the same value closed again)
+        c = rows[moved]
         if c.size:
             self.hist_s[c, 1], self.hist_f[c, 1] = self.hist_s[c, 0], self.hist_f[c, 0]
             self.hist_s[c, 0], self.hist_f[c, 0] = self.s_lo[c], self.f[c]
+        c = rows[closed]
+        if c.size:
             self.s_lo[c], self.x_lo[c] = t[closed], x[closed]
             if self.model:
                 self.f[c] = self.sc.fold_measure(x[closed])
         self.s_hi[rows[~closed]] = t[~closed]
         self.failed_last[rows] = ~closed
+        self.margin[rows] = np.where(closed, np.maximum(self.margin[rows] / 3, MARGIN_MIN),
+                                     np.minimum(self.margin[rows] * 10, 0.5))
 
     def result(self) -> tuple[np.ndarray, np.ndarray]:
         """(the last closed poses (S, nv), their held values (S, k))."""
@@ -631,6 +711,84 @@ class _Scanner:
             return np.zeros(len(X))
         sv = np.linalg.svd(Jf, compute_uv=False)
         return (sv[:, -1] / np.maximum(sv[:, 0], 1e-300)) ** 2
+
+    def solve_fold(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The fold nearest each pose of ``X`` (B, nv) (closed poses near a fold of the forward
+        displacement along the last varied joint): Gauss-Newton on the extended system
+
+            r(x, t) = 0,   J_f(x, t) v = 0,   c . v = 1
+
+        in the free joints x, the last varied joint's value t and a null vector v of the
+        free columns' Jacobian J_f (scaled columns: rad, characteristic lengths; ``c``, the
+        start's v, the smallest right singular vector of J_f at ``X``). A simple fold is a
+        regular solution of it, so the iterations converge quadratically where the plain
+        closure converges slowly (J_f singular). The derivatives of ``J_f v`` are forward
+        differences of the Jacobian (step :data:`FOLD_FD_STEP` scaled units), one batch of
+        ``B (nf + 1)`` poses an iteration.
+
+        Returns (x (B, nv) the poses, ok (B,) bool: converged, the closure residual below
+        ``tol.closure_rtol`` and ``|J_f v|`` below ``FOLD_NULL_RTOL`` times J_f's largest
+        singular value). A step moves no joint by more than :data:`FOLD_MAX_STEP` (scaled), so
+        a pose ends within ``FOLD_ITERATIONS * FOLD_MAX_STEP`` of its start: the fold of its
+        branch (near a fold the branch moves as the square root of the held value's change,
+        so the fold pose may lie farther from the start than the held values suggest).
+        """
+        B, nv = X.shape
+        free = np.nonzero(self.free)[0]
+        nf = len(free)
+        jt = self.varied_idx[-1]
+        units = self._joint_units()
+        L = self.scale.length_scale_m
+        x = X.copy()
+        ok = np.zeros(B, dtype=bool)
+        if B == 0 or nf == 0:
+            return x, ok
+        cols = np.concatenate([free, [jt]])
+        _, J = closure_residual_and_jacobian(self.layout, forward(self.layout, x), L)
+        Jf = (J * units)[:, :, free]
+        m = Jf.shape[1]
+        if m < nf:
+            return x, ok
+        _, sv, vt = np.linalg.svd(Jf)
+        c = vt[:, -1, :]  # (B, nf)
+        v = c.copy()
+        live = np.arange(B)
+        h = FOLD_FD_STEP
+        for _ in range(FOLD_ITERATIONS):
+            xl, vl, cl = x[live], v[live], c[live]
+            b = len(live)
+            # the poses and the nf + 1 perturbed ones, in one batch
+            P = np.repeat(xl[:, None, :], nf + 2, axis=1)
+            P[:, np.arange(1, nf + 2), cols] += h * units[cols]
+            r_all, J_all = closure_residual_and_jacobian(self.layout, forward(self.layout, P.reshape(-1, nv)), L)
+            r = r_all.reshape(b, nf + 2, m)[:, 0]
+            Js = (J_all * units).reshape(b, nf + 2, m, nv)
+            Jf0 = Js[:, 0][:, :, free]
+            F2 = np.einsum("bmf,bf->bm", Jf0, vl)
+            H = (np.einsum("bkmf,bf->bkm", Js[:, 1:][:, :, :, free], vl) - F2[:, None, :]) / h  # (b, nf+1, m)
+            A = np.zeros((b, 2 * m + 1, 2 * nf + 1))
+            A[:, :m, :nf] = Jf0
+            A[:, :m, nf] = Js[:, 0][:, :, jt]
+            A[:, m:2 * m, :nf + 1] = H.transpose(0, 2, 1)
+            A[:, m:2 * m, nf + 1:] = Jf0
+            A[:, 2 * m, nf + 1:] = cl
+            F = np.concatenate([r, F2, (np.einsum("bf,bf->b", cl, vl) - 1.0)[:, None]], axis=1)
+            smax = np.linalg.norm(Jf0, ord=2, axis=(1, 2))
+            good = (np.abs(r).max(axis=1) <= self.tol.closure_rtol) & \
+                (np.abs(F2).max(axis=1) <= FOLD_NULL_RTOL * smax)
+            ok[live[good]] = True
+            step = np.zeros((b, 2 * nf + 1))
+            for i in np.nonzero(~good)[0]:
+                step[i] = -np.linalg.lstsq(A[i], F[i], rcond=None)[0]
+            big = np.abs(step[:, :nf + 1]).max(axis=1)
+            step *= np.minimum(1.0, FOLD_MAX_STEP / np.maximum(big, 1e-300))[:, None]
+            upd = ~good
+            x[live[upd][:, None], cols] += step[upd, :nf + 1] * units[cols]
+            v[live[upd]] += step[upd, nf + 1:]
+            live = live[~good]
+            if live.size == 0:
+                break
+        return x, ok
 
     def _solve(self, x_start: np.ndarray, targets: np.ndarray, dense: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Close the loops at held values ``targets`` (B, k) from ``x_start`` (B, nv)."""
