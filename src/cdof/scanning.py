@@ -456,26 +456,32 @@ class _Rounds:
 
 
 class _BoundarySearch:
-    """The workspace boundary on S segments of a grid line at once: the last value of the
-    last varied joint where the loops still close, between a closed grid point and a
-    neighbour that does not close, every pose closed from the last closed one (the
-    branch followed).
+    """The workspace boundary on S segments of a grid line at once: between a closed grid
+    point and a neighbour that does not close, the last value ``s`` of the last varied
+    joint where the loops still close, every pose closed from the last closed one (the
+    branch followed); at a fold of the forward displacement, the fold itself.
 
-    Where the forward displacement folds (the free joints' closure Jacobian loses rank
-    there) the squared smallest relative singular value ``f = sigma^2`` of that Jacobian
-    (free columns scaled: rad, characteristic lengths) goes to zero linearly in the
-    joint's value ``s``: ``s = s* + c2 f + c3 f^(3/2) + ...`` (``f`` ~ the squared distance
-    along the curve to the fold). So the fold ``s*`` is extrapolated from the closed
-    points met (the secant in ``f`` from two, this three-term fit from three), and the
-    next value tried is short of it by twice the estimate's last change (at least
-    1e-3 of the gap, at most half): each step closes near the fold with a few Newton
-    iterations instead of halving the bracket. A value tried that does not close
-    shrinks the bracket from the far side, and the next step bisects it; where the
-    model gives no estimate inside the bracket (a boundary that is not a fold, or a
-    mechanism whose held joints leave a self-motion, ``model=False``) the step is the
-    bisection's. The search of a segment ends when the bracket is four units in the
-    last place wide, when the estimate is within two of the closed side, or after
-    ``cap`` steps (the bisection's count, a guard only).
+    Where the forward displacement folds (the free joints' closure Jacobian ``J_f`` loses
+    rank) the squared smallest relative singular value ``f = (sigma_min / sigma_max)^2`` of
+    ``J_f`` (columns scaled: rad, characteristic lengths; :meth:`_Scanner.fold_measure`) falls
+    to zero linearly in ``s``: ``s = s* + c2 f + c3 f^(3/2) + ...``. So each step fits that
+    through the search's closed points (the segment's closed grid point, the one behind it
+    on the line, and the tries that closed: the secant in ``f`` from two, the three-term fit
+    from three), extrapolates the value where ``f`` is a quarter of ``f_stop``, and tries a
+    value short of it by a margin (1e-3 of the gap at first; ten times more after a try that
+    did not close, up to the half that is the bisection's; a third less after one that did).
+    A try that does not close shrinks the bracket from the far side. Where there is no fit
+    pointing into the bracket (a boundary that is no fold; a mechanism whose held joints
+    leave a self-motion, ``model=False``) the step bisects the bracket.
+
+    Once the closed pose is near the fold (``f <= FOLD_START``) the fold is solved for
+    (:meth:`_Scanner.solve_fold`: the extended system, quadratic convergence where plain
+    closure converges slowly); a solution that closes, lies within the segment and is
+    singular by the engine (distance below ``d_stop``) ends the search there. Otherwise the
+    search ends at a closed pose with distance below ``d_stop``, when the bracket is four
+    units in the last place wide and closing again at its closed end no longer lowers ``f``
+    by :data:`CREEP_RATIO` (the progress test), or after ``cap`` steps (the bisection's
+    count, a guard only).
 
     Every row's steps depend on that row alone (the results do not depend on the batch).
     """
@@ -1219,8 +1225,9 @@ class _Scanner:
         points, the singular configurations and the mode changes between grid points.
 
         * workspace boundaries: between a closed point and a neighbour that does not
-          close, bisection on the joint value, continuing from the closed side; the
-          loops stop closing where the forward displacement folds, a singular pose;
+          close, continuing from the closed side (:class:`_BoundarySearch`): the loops stop
+          closing where the forward displacement folds, a singular pose, extrapolated from
+          the closed poses met and then solved for;
         * interior minima of the distance to singularity (below ``tol.refine_distance`` and ten times
           below both neighbours): golden-section search between the neighbours;
         * mode transitions: between closed neighbours of different operation modes,
@@ -1228,8 +1235,8 @@ class _Scanner:
           :func:`cdof.operation_modes.locate_transitions`, the same steps).
 
         The three searches run in lockstep: one batched closure a step for every segment
-        of every kind (each row's Newton steps depend on that row alone, so the results
-        are those of separate searches). Returns (boundary points, interior minima,
+        of every kind still searching (each row's Newton steps depend on that row alone, so
+        the results are those of separate searches). Returns (boundary points, interior minima,
         transitions), each point's ``operation_mode`` still to be numbered
         (:meth:`number_modes`).
         """
