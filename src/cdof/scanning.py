@@ -71,6 +71,9 @@ from .tolerances import Tolerances
 
 #: Points per block, about (the unit of streaming and of resuming).
 BLOCK_POINTS = 8192
+#: Grid points whose lines are closed together at most (a block's lines and the next
+#: blocks', closed in one batch and kept until their blocks come: see :meth:`_Scanner.close_block`).
+LOOKAHEAD_POINTS = 32768
 #: Largest continuation step between anchors [rad, or characteristic lengths].
 ANCHOR_STEP = 0.02
 #: Known points an anchor's predictor reads at most (6: up to a quintic through them).
@@ -1197,12 +1200,23 @@ class _Scanner:
                 spine_flat = np.arange(k, len(self.values), self.shape[-1])  # column k of every line
                 self._spine = dict(zip(spine_flat.tolist(), zip(*self.solve_grid(spine_flat, self.shape[:-1],
                                                                                  self.x_nominal))))
-            lines = block.reshape(-1, self.shape[-1])
-            starts = [self._spine[int(l[k])] for l in lines]
-            X0 = np.array([s[0] for s in starts])
-            e0 = np.array([s[1] for s in starts])
-            Xl, el = self.solve_lines_from(X0, e0 <= self.closed_rtol, self.values[lines], k, e0)
-            X, err = Xl.reshape(-1, Xl.shape[-1]), el.reshape(-1)
+            n_line = self.shape[-1]
+            first = int(block[0]) // n_line
+            if not hasattr(self, "_ahead") or first not in self._ahead:
+                # this block's lines and the next ones', up to LOOKAHEAD_POINTS: every line goes
+                # on from its own spine point alone, so solving more lines together (fewer,
+                # larger batches) gives the same poses
+                n_lines = max(len(block) // n_line, LOOKAHEAD_POINTS // n_line)
+                todo = np.arange(first, min(first + n_lines, len(self.values) // n_line))
+                lines = todo[:, None] * n_line + np.arange(n_line)
+                starts = [self._spine[int(l[k])] for l in lines]
+                X0 = np.array([s[0] for s in starts])
+                e0 = np.array([s[1] for s in starts])
+                Xl, el = self.solve_lines_from(X0, e0 <= self.closed_rtol, self.values[lines], k, e0)
+                self._ahead = {int(i): (Xl[j], el[j]) for j, i in enumerate(todo)}
+            mine = [self._ahead.pop(i) for i in range(first, first + len(block) // n_line)]
+            X = np.concatenate([m[0] for m in mine])
+            err = np.concatenate([m[1] for m in mine])
         n = len(block)
         win.X[-n:], win.err[-n:] = X, err
         self.retry_from_neighbours(block, win)
@@ -1280,7 +1294,7 @@ class _Scanner:
         if nt:
             TA = np.array([a for a, _ in segs_t])
             TB = np.array([b for _, b in segs_t])
-            key_a = keys_of(self.engine.evaluate(X_all[TA], with_actuation_completion=False))
+            key_a = [self.modes.keys[int(m)] for m in mode[TA]]  # the grid rows' own mode keys
             tt_lo, tx_lo = self.values[G[TA]].copy(), X_all[TA].copy()
             tt_hi = self.values[G[TB]].copy()
 
