@@ -1341,8 +1341,11 @@ class _Scanner:
                 k += 2 * nm
             if run_t:
                 xt, ct = x[k:k + nt], closed[k:k + nt]
-                keys = [ModeKey(p, d) for p, d in self.engine.mode_keys(xt)]
-                same = np.array([bool(cl) and kk == ka for cl, kk, ka in zip(ct, keys, key_a)])
+                same = np.zeros(nt, dtype=bool)  # closed in the first point's mode (only closed poses classified)
+                c_i = np.nonzero(ct)[0]
+                if c_i.size:
+                    keys = [ModeKey(p, d) for p, d in self.engine.mode_keys(xt[c_i])]
+                    same[c_i] = [kk == key_a[j] for kk, j in zip(keys, c_i)]
                 tt_lo[same], tx_lo[same] = t_mid[same], xt[same]
                 other = ~same & ct
                 tt_hi[other] = t_mid[other]
