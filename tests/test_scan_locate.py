@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from scipy.optimize import least_squares, minimize_scalar
+from scipy.optimize import brentq, least_squares, minimize_scalar
 
 import cdof.scanning as scanning
 from cdof.scanning import scan
@@ -104,6 +104,41 @@ def _planar_upu_least_p1() -> float:
         p1(t)
     best = minimize_scalar(p1, bounds=(0.6, 0.9), method="bounded", options={"xatol": 1e-12})
     return float(best.fun)
+
+
+def _translational_fold_p1() -> list[float]:
+    """The P1 values (P2 = P3 = 0) where the 3-UPU's translational solution reaches the base
+    plane (z = 0 by trilateration of the three spheres about the base joints: the
+    translational branch folds there, and the planar one meets it)."""
+    th = np.radians([90.0, 210.0, 330.0])
+    base = 0.3 * np.stack([np.cos(th), np.sin(th), 0 * th], axis=1)
+    plat = 0.12 * np.stack([np.cos(th), np.sin(th), 0 * th], axis=1)
+    l0 = np.linalg.norm(np.array([0.025, -0.015, 0.35]) + plat - base, axis=1)
+    c = base - plat  # the sphere centres for the platform centre
+
+    def z2(p1: float) -> float:
+        r = l0 + np.array([p1, 0.0, 0.0])
+        A = 2 * (c[1:, :2] - c[0, :2])
+        b = r[0] ** 2 - r[1:] ** 2 + (c[1:, :2] ** 2).sum(axis=1) - (c[0, :2] ** 2).sum()
+        xy = np.linalg.solve(A, b)
+        return float(r[0] ** 2 - ((xy - c[0, :2]) ** 2).sum())
+
+    grid = np.linspace(-0.45, 0.3, 301)
+    vals = [z2(v) for v in grid]
+    return [brentq(z2, a, b, xtol=1e-15) for a, b, fa, fb in zip(grid, grid[1:], vals, vals[1:]) if fa * fb < 0]
+
+
+def test_three_upu_translational_fold_is_a_located_boundary():
+    """Along P1 (P2 = P3 = 0) the translational branch's upper fold (the platform reaching
+    the base plane) is where the loops stop closing on that side: a singular boundary row
+    there, on the trilateration's fold (the bisection it replaced stopped short of it at a
+    pose it did not count singular, and wrote no row)."""
+    folds = _translational_fold_p1()
+    assert len(folds) == 2
+    res = scan(str(UPU), ["P1=0.1:0.3:41"], progress=False)
+    (p,) = [q for q in res.singular_points if q["where"] == "workspace boundary"]
+    assert p["values"]["P1"] == pytest.approx(folds[1], abs=FOLD_ATOL)
+    assert "bifurcation" in p["kinds"] and p["distance"] < 1e-7
 
 
 @pytest.fixture
