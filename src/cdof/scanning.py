@@ -60,6 +60,7 @@ import numpy as np
 from . import scan_files
 from .analysis import engine_for, screw_scale
 from .api import LoadedMechanism, assemble, load
+from .batch_analysis import ranks_of
 from .batch_kinematics import closure_residual_and_jacobian, forward, joint_values_from_q, solve_closure, tree_layout
 from .errors import InputError, UnknownName
 from .joint_limits import values_outside_limits
@@ -70,6 +71,9 @@ from .tolerances import Tolerances
 
 #: Points per block, about (the unit of streaming and of resuming).
 BLOCK_POINTS = 8192
+#: Grid points whose lines are closed together at most (a block's lines and the next
+#: blocks', closed in one batch and kept until their blocks come: see :meth:`_Scanner.close_block`).
+LOOKAHEAD_POINTS = 32768
 #: Largest continuation step between anchors [rad, or characteristic lengths].
 ANCHOR_STEP = 0.02
 #: Known points an anchor's predictor reads at most (6: up to a quintic through them).
@@ -82,6 +86,27 @@ NOMINAL_WALKS = 2
 #: A point whose largest closure error (relative) stays above this has failed to close
 #: (the default :attr:`Tolerances.scan_closed_rtol`; each scan uses its own ``tol``).
 FAIL_RESIDUAL = Tolerances().scan_closed_rtol
+#: Gauss-Newton iterations of one closure at most (:meth:`_Scanner._solve`, :class:`_Rounds`).
+NEWTON_ITERATIONS = 25
+#: Iterations a round of :class:`_Rounds` (the closures of independent searches iterated
+#: together, each request leaving as soon as it is done).
+ROUND_ITERATIONS = 3
+#: The least fraction of the gap to the estimated fold a boundary search's try stays short
+#: of (see :class:`_BoundarySearch`).
+MARGIN_MIN = 1e-3
+#: A boundary search closing again at the same value goes on while each such closure
+#: lowers the fold measure below this fraction of what it was (see :class:`_BoundarySearch`).
+CREEP_RATIO = 0.99
+#: The fold's extended system (:meth:`_Scanner.solve_fold`): iterations at most, the
+#: forward-difference step [scaled units], the largest step [scaled units], and how small
+#: ``|J_f v|`` must be against J_f's largest singular value.
+FOLD_ITERATIONS = 8
+FOLD_FD_STEP = 1e-7
+FOLD_MAX_STEP = 0.05
+FOLD_NULL_RTOL = 1e-10
+#: A boundary search solves for the fold itself once the fold measure (sigma_min / sigma_max)^2
+#: at its closed pose is below this (see :class:`_BoundarySearch`).
+FOLD_START = 1e-6
 #: Largest magnitude of a scanned joint value [rad or m] (as for numbers in the model files).
 MAX_JOINT_VALUE = 1e9
 #: Largest number of grid points of a scan (one axis or all together).
@@ -384,6 +409,240 @@ def _behind(known: np.ndarray, col: int, spacing: int) -> np.ndarray:
     return np.array(nodes)
 
 
+class _Rounds:
+    """Closure requests of independent sequential searches (grid lines walked anchor by
+    anchor, ...), iterated together in rounds of :data:`ROUND_ITERATIONS` Gauss-Newton
+    iterations: a request leaves as soon as it has closed to ``tol.closure_rtol`` or used
+    :data:`NEWTON_ITERATIONS`, so its search can make its next request while the slow ones
+    (a pose beyond a fold takes every iteration) are still iterating. Each request gets
+    exactly the iterations of one :meth:`_Scanner._solve` of it alone (a round goes on from
+    where the last stopped; a row's steps depend on that row alone), so the results are
+    those of solving the requests one search step at a time.
+    """
+
+    def __init__(self, sc: "_Scanner", dense: bool = False):
+        self.sc, self.dense = sc, dense
+        nv = sc.layout.nv
+        self.x = np.zeros((0, nv))
+        self.owner = np.zeros(0, dtype=int)
+        self.used = np.zeros(0, dtype=int)
+
+    def __len__(self) -> int:
+        return len(self.owner)
+
+    def add(self, x_start: np.ndarray, targets: np.ndarray, owner: np.ndarray) -> None:
+        """Requests: close from ``x_start`` (B, nv) at held values ``targets`` (B, k); ``owner`` (B,)
+        says whose they are (returned with the result)."""
+        x = np.array(x_start, dtype=float, copy=True)
+        x[:, self.sc.varied_idx] = targets
+        self.x = np.concatenate([self.x, x])
+        self.owner = np.concatenate([self.owner, np.asarray(owner, dtype=int)])
+        self.used = np.concatenate([self.used, np.zeros(len(x), dtype=int)])
+
+    def round(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One round; returns the requests done in it: (owner (D,), x (D, nv), residual (D,))."""
+        sc = self.sc
+        n = np.minimum(ROUND_ITERATIONS, NEWTON_ITERATIONS - self.used)
+        done = np.zeros(len(n), dtype=bool)
+        err = np.zeros(len(n))
+        for budget in np.unique(n):
+            rows = np.nonzero(n == budget)[0]
+            x, e = solve_closure(sc.layout, self.x[rows], sc.free, sc.scale.length_scale_m, tol=sc.tol.closure_rtol,
+                                 max_iterations=int(budget), dense=self.dense)
+            self.x[rows], err[rows] = x, e
+            self.used[rows] += budget
+            done[rows] = (e <= sc.tol.closure_rtol) | (self.used[rows] >= NEWTON_ITERATIONS)
+        out = (self.owner[done], self.x[done], err[done])
+        keep = ~done
+        self.x, self.owner, self.used = self.x[keep], self.owner[keep], self.used[keep]
+        return out
+
+
+class _BoundarySearch:
+    """The workspace boundary on S segments of a grid line at once: between a closed grid
+    point and a neighbour that does not close, the last value ``s`` of the last varied
+    joint where the loops still close, every pose closed from the last closed one (the
+    branch followed); at a fold of the forward displacement, the fold itself.
+
+    Where the forward displacement folds (the free joints' closure Jacobian ``J_f`` loses
+    rank) the squared smallest relative singular value ``f = (sigma_min / sigma_max)^2`` of
+    ``J_f`` (columns scaled: rad, characteristic lengths; :meth:`_Scanner.fold_measure`) falls
+    to zero linearly in ``s``: ``s = s* + c2 f + c3 f^(3/2) + ...``. So each step fits that
+    through the search's closed points (the segment's closed grid point, the one behind it
+    on the line, and the tries that closed: the secant in ``f`` from two, the three-term fit
+    from three), extrapolates the value where ``f`` is a quarter of ``f_stop``, and tries a
+    value short of it by a margin (1e-3 of the gap at first; ten times more after a try that
+    did not close, up to the half that is the bisection's; a third less after one that did).
+    A try that does not close shrinks the bracket from the far side. Where there is no fit
+    pointing into the bracket (a boundary that is no fold; a mechanism whose held joints
+    leave a self-motion, ``model=False``) the step bisects the bracket.
+
+    Once the closed pose is near the fold (``f <= FOLD_START``) the fold is solved for
+    (:meth:`_Scanner.solve_fold`: the extended system, quadratic convergence where plain
+    closure converges slowly); a solution that closes, lies within the segment and is
+    singular by the engine (distance below ``d_stop``) ends the search there. Otherwise the
+    search ends at a closed pose with distance below ``d_stop``, when the bracket is four
+    units in the last place wide and closing again at its closed end no longer lowers ``f``
+    by :data:`CREEP_RATIO` (the progress test), or after ``cap`` steps (the bisection's
+    count, a guard only).
+
+    Every row's steps depend on that row alone (the results do not depend on the batch).
+    """
+
+    def __init__(self, sc: "_Scanner", t_lo: np.ndarray, t_hi: np.ndarray, x_lo: np.ndarray, cap: int,
+                 behind: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
+        self.sc, self.cap = sc, cap
+        self.k = len(sc.axes) - 1
+        self.base = t_lo.copy()
+        self.s_lo, self.s_hi = t_lo[:, self.k].copy(), t_hi[:, self.k].copy()
+        self.x_lo = x_lo.copy()
+        S = len(self.s_lo)
+        self.model = bool(sc.determined)
+        self.f = sc.fold_measure(x_lo) if self.model else np.full(S, np.nan)
+        self.hist_s = np.full((S, 2), np.nan)  # the closed points before lo, nearest first
+        self.hist_f = np.full((S, 2), np.nan)
+        if behind is not None and self.model:  # the closed grid point before lo, where there is one
+            have, t_b, x_b = behind
+            if have.any():
+                self.hist_s[have, 0] = t_b[have, self.k]
+                self.hist_f[have, 0] = sc.fold_measure(x_b[have])
+        #: the search of a row ends at a closed pose whose distance to singularity (the
+        #: engine's, against the ranks of the segment's closed grid point, a regular pose:
+        #: were it not, the ranks would be too low and the distance too large, and the
+        #: search would only go on) is below ``rank_rtol / uncertain_gap``: singular by the
+        #: engine's rank test, clear of the band where its rank decisions are flagged
+        #: uncertain. It is checked where ``f`` has fallen below ``f_stop`` (first
+        #: ``d_stop^2``; a hundred times lower each time the distance is not yet that small)
+        self.d_stop = sc.tol.rank_rtol / sc.tol.uncertain_gap
+        self.f_stop = np.full(S, self.d_stop ** 2)
+        self.ref: list[dict[str, int]] = []
+        if self.model and S:
+            c = sc.engine.raw_counts(x_lo)[0][0]
+            ranks = {k: ranks_of(v, sc.tol.rank_rtol) for k, v in c.spectra.items()}
+            self.ref = [{k: int(v[b]) for k, v in ranks.items()} for b in range(S)]
+        #: the fraction of the gap to the fold estimate a try stays short of: ten times more
+        #: after each try that did not close (at most a half: the bisection's), a third less after one that did
+        self.margin = np.full(S, MARGIN_MIN)
+        self.f_before = np.full(S, np.inf)  # f before the row's last try
+        self.fold_tried = np.full(S, np.inf)  # f where the fold was last solved for (again at a hundredth)
+        self.s_a, self.s_b = self.s_lo.copy(), self.s_hi.copy()  # the segment's grid values
+        self.failed_last = np.zeros(S, dtype=bool)
+        self.steps = np.zeros(S, dtype=int)
+        self.active = np.ones(S, dtype=bool)
+        self.rows = np.zeros(0, dtype=int)
+        self.tried = np.zeros(0)
+
+    def _aim(self, rows: np.ndarray, f_target: np.ndarray) -> np.ndarray:
+        """Per row, the held value where the fit through its closed points (nearest first:
+        lo, then up to two before it) gives ``f = f_target`` (NaN where there is no fit)."""
+        s0, f0 = self.s_lo[rows], self.f[rows]
+        s1, f1 = self.hist_s[rows, 0], self.hist_f[rows, 0]
+        s2, f2 = self.hist_s[rows, 1], self.hist_f[rows, 1]
+        with np.errstate(all="ignore"):
+            est = np.where((f1 > f0) & (f0 > 0), s0 + (f_target - f0) * (s0 - s1) / (f0 - f1), np.nan)
+            three = np.isfinite(est) & (f2 > f1)
+            if three.any():
+                F = np.stack([f0, f1, f2], axis=1)[three]
+                A = np.stack([np.ones_like(F), F, F ** 1.5], axis=2)
+                Sv = np.stack([s0, s1, s2], axis=1)[three]
+                ok = np.isfinite(np.linalg.cond(A)) & (np.linalg.cond(A) < 1e14)
+                e3 = np.full(len(F), np.nan)
+                if ok.any():
+                    c = np.linalg.solve(A[ok], Sv[ok][:, :, None])[:, :, 0]
+                    ft = f_target[three][ok]
+                    e3[ok] = c[:, 0] + c[:, 1] * ft + c[:, 2] * ft ** 1.5
+                good = np.isfinite(e3) & ((e3 - s0[three]) * (est[three] - s0[three]) > 0)
+                est[np.nonzero(three)[0][good]] = e3[good]
+        return est
+
+    def propose(self) -> tuple[np.ndarray, np.ndarray]:
+        """(start poses (R, nv), held values (R, k)) of this step's tries (the active rows)."""
+        rows = np.nonzero(self.active)[0]
+        s_lo, s_hi = self.s_lo[rows], self.s_hi[rows]
+        width = s_hi - s_lo
+        ulp = np.spacing(np.maximum(np.abs(s_lo), np.abs(s_hi)))
+        t = s_lo + 0.5 * width
+        done = np.zeros(len(rows), dtype=bool)
+        if self.model:
+            done |= self._fold(rows)
+            near = np.nonzero(~done & (self.f[rows] <= self.f_stop[rows]))[0]
+            if near.size:
+                d = self.sc.engine.distance_given(self.x_lo[rows[near]], [self.ref[i] for i in rows[near]])
+                done[near] = d <= self.d_stop
+                self.f_stop[rows[near[~done[near]]]] *= 1e-2
+            est = self._aim(rows, 0.25 * self.f_stop[rows])
+            gap = est - s_lo
+            ahead = np.isfinite(est) & (gap * width > 0)  # the fold estimated on the bracket's side
+            aim = np.where(ahead & (np.abs(gap) < np.abs(width)), gap, width)  # the estimate, or the bracket's end
+            t = np.where(ahead, s_lo + aim * (1 - self.margin[rows]), t)
+        tight = (np.abs(width) <= 4 * ulp) | (t == s_lo) | (t == s_hi)
+        if self.model:
+            # the bracket closed on the fold but the pose is not yet singular: Gauss-Newton
+            # converges slowly there, so close again at lo from the last pose, while that
+            # lowers f by a tenth at least (the progress test)
+            creep = tight & ~done & (self.f[rows] <= CREEP_RATIO * self.f_before[rows])
+            t = np.where(creep, s_lo, t)
+            tight &= ~creep
+        done |= tight | (self.steps[rows] >= self.cap)
+        self.active[rows[done]] = False
+        self.rows, self.tried = rows[~done], t[~done]
+        self.f_before[self.rows] = self.f[self.rows]
+        targets = self.base[self.rows].copy()
+        targets[:, self.k] = self.tried
+        return self.x_lo[self.rows], targets
+
+    def _fold(self, rows: np.ndarray) -> np.ndarray:
+        """Solve for the fold itself (:meth:`_Scanner.solve_fold`) on the rows whose closed pose
+        has come near one (``f <= FOLD_START``; again where ``f`` has fallen a hundredfold since
+        the last try); where it converges to a closed pose
+        within the segment, singular by the engine (distance below ``d_stop``), that is the
+        row's result. Returns, per row of ``rows``, whether it is done so."""
+        done = np.zeros(len(rows), dtype=bool)
+        try_ = np.nonzero(self.f[rows] <= np.minimum(FOLD_START, 1e-2 * self.fold_tried[rows]))[0]
+        if try_.size == 0:
+            return done
+        r = rows[try_]
+        self.fold_tried[r] = self.f[r]
+        x, ok = self.sc.solve_fold(self.x_lo[r])
+        t = x[:, self.sc.varied_idx[-1]]
+        lo, hi = np.minimum(self.s_a[r], self.s_b[r]), np.maximum(self.s_a[r], self.s_b[r])
+        ok &= (t >= lo) & (t <= hi)
+        ok &= self.sc.residual(x) <= self.sc.closed_rtol
+        if ok.any():
+            d = self.sc.engine.distance_given(x[ok], [self.ref[i] for i in r[ok]])
+            ok[np.nonzero(ok)[0][d > self.d_stop]] = False
+        a = r[ok]
+        self.s_lo[a], self.x_lo[a] = t[ok], x[ok]
+        self.f[a] = self.sc.fold_measure(x[ok])
+        done[try_[ok]] = True
+        return done
+
+    def update(self, x: np.ndarray, closed: np.ndarray) -> None:
+        """The tries' closed poses (R, nv) and whether each closed."""
+        rows, t = self.rows, self.tried
+        self.steps[rows] += 1
+        moved = closed & (t != self.s_lo[rows])  # a new closed value (else the same value closed again)
+        c = rows[moved]
+        if c.size:
+            self.hist_s[c, 1], self.hist_f[c, 1] = self.hist_s[c, 0], self.hist_f[c, 0]
+            self.hist_s[c, 0], self.hist_f[c, 0] = self.s_lo[c], self.f[c]
+        c = rows[closed]
+        if c.size:
+            self.s_lo[c], self.x_lo[c] = t[closed], x[closed]
+            if self.model:
+                self.f[c] = self.sc.fold_measure(x[closed])
+        self.s_hi[rows[~closed]] = t[~closed]
+        self.failed_last[rows] = ~closed
+        self.margin[rows] = np.where(closed, np.maximum(self.margin[rows] / 3, MARGIN_MIN),
+                                     np.minimum(self.margin[rows] * 10, 0.5))
+
+    def result(self) -> tuple[np.ndarray, np.ndarray]:
+        """(the last closed poses (S, nv), their held values (S, k))."""
+        t = self.base.copy()
+        t[:, self.k] = self.s_lo
+        return self.x_lo, t
+
+
 class _Scanner:
     """The state of one scan (mechanism, layout, plan, grid)."""
 
@@ -449,12 +708,103 @@ class _Scanner:
         sv = np.linalg.svd(Jf, compute_uv=False)
         return bool(sv[-1] > self.tol.rank_rtol * max(sv[0], 1e-300))
 
+    def fold_measure(self, X: np.ndarray) -> np.ndarray:
+        """(B,) ``(sigma_min / sigma_max)^2`` of the closure Jacobian's free columns (scaled as
+        in :meth:`_determined_at`) at the poses ``X`` (B, nv): zero where the held joints'
+        forward displacement folds, and there linear in the held values to first order."""
+        if len(X) == 0:
+            return np.zeros(0)
+        _, J = closure_residual_and_jacobian(self.layout, forward(self.layout, X), self.scale.length_scale_m)
+        Jf = (J * self._joint_units())[:, :, self.free]
+        if Jf.shape[2] == 0 or Jf.shape[1] < Jf.shape[2]:
+            return np.zeros(len(X))
+        sv = np.linalg.svd(Jf, compute_uv=False)
+        return (sv[:, -1] / np.maximum(sv[:, 0], 1e-300)) ** 2
+
+    def solve_fold(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The fold nearest each pose of ``X`` (B, nv) (closed poses near a fold of the forward
+        displacement along the last varied joint): Gauss-Newton on the extended system
+
+            r(x, t) = 0,   J_f(x, t) v = 0,   c . v = 1
+
+        in the free joints x, the last varied joint's value t and a null vector v of the
+        free columns' Jacobian J_f (scaled columns: rad, characteristic lengths; ``c``, the
+        start's v, the smallest right singular vector of J_f at ``X``). A simple fold is a
+        regular solution of it, so the iterations converge quadratically where the plain
+        closure converges slowly (J_f singular). The derivatives of ``J_f v`` are forward
+        differences of the Jacobian (step :data:`FOLD_FD_STEP` scaled units), one batch of
+        ``B (nf + 1)`` poses an iteration.
+
+        Returns (x (B, nv) the poses, ok (B,) bool: converged, the closure residual below
+        ``tol.closure_rtol`` and ``|J_f v|`` below ``FOLD_NULL_RTOL`` times J_f's largest
+        singular value). A step moves no joint by more than :data:`FOLD_MAX_STEP` (scaled), so
+        a pose ends within ``FOLD_ITERATIONS * FOLD_MAX_STEP`` of its start: the fold of its
+        branch (near a fold the branch moves as the square root of the held value's change,
+        so the fold pose may lie farther from the start than the held values suggest).
+        """
+        B, nv = X.shape
+        free = np.nonzero(self.free)[0]
+        nf = len(free)
+        jt = self.varied_idx[-1]
+        units = self._joint_units()
+        L = self.scale.length_scale_m
+        x = X.copy()
+        ok = np.zeros(B, dtype=bool)
+        if B == 0 or nf == 0:
+            return x, ok
+        cols = np.concatenate([free, [jt]])
+        _, J = closure_residual_and_jacobian(self.layout, forward(self.layout, x), L)
+        Jf = (J * units)[:, :, free]
+        m = Jf.shape[1]
+        if m < nf:
+            return x, ok
+        _, sv, vt = np.linalg.svd(Jf)
+        c = vt[:, -1, :]  # (B, nf)
+        v = c.copy()
+        live = np.arange(B)
+        h = FOLD_FD_STEP
+        for _ in range(FOLD_ITERATIONS):
+            xl, vl, cl = x[live], v[live], c[live]
+            b = len(live)
+            # the poses and the nf + 1 perturbed ones, in one batch
+            P = np.repeat(xl[:, None, :], nf + 2, axis=1)
+            P[:, np.arange(1, nf + 2), cols] += h * units[cols]
+            r_all, J_all = closure_residual_and_jacobian(self.layout, forward(self.layout, P.reshape(-1, nv)), L)
+            r = r_all.reshape(b, nf + 2, m)[:, 0]
+            Js = (J_all * units).reshape(b, nf + 2, m, nv)
+            Jf0 = Js[:, 0][:, :, free]
+            F2 = np.einsum("bmf,bf->bm", Jf0, vl)
+            H = (np.einsum("bkmf,bf->bkm", Js[:, 1:][:, :, :, free], vl) - F2[:, None, :]) / h  # (b, nf+1, m)
+            A = np.zeros((b, 2 * m + 1, 2 * nf + 1))
+            A[:, :m, :nf] = Jf0
+            A[:, :m, nf] = Js[:, 0][:, :, jt]
+            A[:, m:2 * m, :nf + 1] = H.transpose(0, 2, 1)
+            A[:, m:2 * m, nf + 1:] = Jf0
+            A[:, 2 * m, nf + 1:] = cl
+            F = np.concatenate([r, F2, (np.einsum("bf,bf->b", cl, vl) - 1.0)[:, None]], axis=1)
+            smax = np.linalg.norm(Jf0, ord=2, axis=(1, 2))
+            good = (np.abs(r).max(axis=1) <= self.tol.closure_rtol) & \
+                (np.abs(F2).max(axis=1) <= FOLD_NULL_RTOL * smax)
+            ok[live[good]] = True
+            step = np.zeros((b, 2 * nf + 1))
+            for i in np.nonzero(~good)[0]:
+                step[i] = -np.linalg.lstsq(A[i], F[i], rcond=None)[0]
+            big = np.abs(step[:, :nf + 1]).max(axis=1)
+            step *= np.minimum(1.0, FOLD_MAX_STEP / np.maximum(big, 1e-300))[:, None]
+            upd = ~good
+            x[live[upd][:, None], cols] += step[upd, :nf + 1] * units[cols]
+            v[live[upd]] += step[upd, nf + 1:]
+            live = live[~good]
+            if live.size == 0:
+                break
+        return x, ok
+
     def _solve(self, x_start: np.ndarray, targets: np.ndarray, dense: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Close the loops at held values ``targets`` (B, k) from ``x_start`` (B, nv)."""
         x = np.array(x_start, dtype=float, copy=True)
         x[:, self.varied_idx] = targets
         return solve_closure(self.layout, x, self.free, self.scale.length_scale_m,
-                             tol=self.tol.closure_rtol, max_iterations=25, dense=dense)
+                             tol=self.tol.closure_rtol, max_iterations=NEWTON_ITERATIONS, dense=dense)
 
     def _units(self) -> np.ndarray:
         """Per varied joint, its unit for step sizes: 1 rad, or the characteristic length."""
@@ -610,20 +960,7 @@ class _Scanner:
             x, e = self._solve(X0[rows], targets[rows, 0])
             X[rows, h], err[rows, h] = x, e
         known[h] = True
-        for j, a in enumerate(anchors[1:], start=1):
-            prev = anchors[j - 1]
-            rows = np.nonzero(err[:, h + prev] <= self.closed_rtol)[0]
-            if rows.size:
-                nodes = _behind(known, h + prev, a - prev)
-                x0 = self._predict(X[rows][:, nodes], err[rows][:, nodes] <= self.closed_rtol,
-                                   (nodes - h).astype(float), float(a), 2)
-                x, e = self._solve(x0, targets[rows, a])
-                bad = e > self.closed_rtol
-                if bad.any():  # retry those lines in small steps from the previous anchor, together
-                    b_i = np.nonzero(bad)[0]
-                    x[b_i], e[b_i] = self.walk_many(X[rows[b_i], h + prev], targets[rows[b_i], a])
-                X[rows, h + a], err[rows, h + a] = x, e
-            known[h + a] = True
+        self._walk_anchors(X, err, known, targets, anchors, h)
         # bisection between anchors, every level at once
         intervals = [(anchors[j], anchors[j + 1]) for j in range(len(anchors) - 1) if anchors[j + 1] - anchors[j] > 1]
         while intervals:
@@ -662,6 +999,78 @@ class _Scanner:
             known[Mi] = True
             intervals = [iv for i, j in intervals for iv in ((i, (i + j) // 2), ((i + j) // 2, j)) if iv[1] - iv[0] > 1]
         return X[:, h:], err[:, h:]
+
+    def _walk_anchors(self, X: np.ndarray, err: np.ndarray, known: np.ndarray, targets: np.ndarray,
+                      anchors: list[int], h: int) -> None:
+        """The anchors of :meth:`solve_lines` (into ``X``, ``err`` at columns ``h + anchor``; ``known``
+        marked), each line on its own: an anchor is predicted from the line's anchors behind it
+        (:func:`_behind`, :meth:`_predict`: nodes the same for every line) and closed; one that
+        fails is walked to from the previous anchor in steps of at most :data:`ANCHOR_STEP`
+        (:meth:`walk_many`'s steps; a failed step leaves the anchor unclosed and ends the line).
+        The lines' closures run together in :class:`_Rounds`, a line making its next request as
+        soon as its last is done: the same poses as anchor by anchor for all lines at once,
+        without every line waiting for the slowest."""
+        R = X.shape[0]
+        A = len(anchors)
+        nodes = [np.zeros(0, dtype=int)]
+        for j in range(1, A):
+            nodes.append(_behind(known, h + anchors[j - 1], anchors[j] - anchors[j - 1]))
+            known[h + anchors[j]] = True
+        pos = np.ones(R, dtype=int)  # the anchor each line closes next
+        walking = np.zeros(R, dtype=bool)
+        w_from = np.zeros_like(X[:, 0])
+        w_start = np.zeros((R, len(self.varied_idx)))
+        w_n = np.zeros(R, dtype=int)
+        w_step = np.zeros(R, dtype=int)
+        ready = (err[:, h + anchors[0]] <= self.closed_rtol) & (A > 1)
+        rounds = _Rounds(self)
+        units = self._units()
+        while True:
+            for j in np.unique(pos[ready]):
+                rows = np.nonzero(ready & (pos == j))[0]
+                a, nd = anchors[j], nodes[j]
+                x0 = self._predict(X[rows][:, nd], err[rows][:, nd] <= self.closed_rtol, (nd - h).astype(float),
+                                   float(a), 2)
+                rounds.add(x0, targets[rows, a], rows)
+            ready[:] = False
+            if not len(rounds):
+                return
+            rows, x, e = rounds.round()
+            if rows.size == 0:
+                continue
+            a = np.array(anchors)[pos[rows]]
+            prev = np.array(anchors)[pos[rows] - 1]
+            ok = e <= self.closed_rtol
+            w = walking[rows]
+            # closed on the way: the anchor (a prediction's, or a walk's last step), or a walk's step
+            last = ok & (~w | (w_step[rows] >= w_n[rows]))
+            X[rows[last], h + a[last]], err[rows[last], h + a[last]] = x[last], e[last]
+            walking[rows[last]] = False
+            pos[rows[last]] += 1
+            ready[rows[last]] = pos[rows[last]] < A
+            on = ok & w & (w_step[rows] < w_n[rows])
+            if on.any():
+                r = rows[on]
+                w_step[r] += 1
+                tgt = targets[r, a[on]]
+                rounds.add(x[on], w_start[r] + (tgt - w_start[r]) * w_step[r, None] / w_n[r, None], r)
+            # a walk's step failed: the anchor stays unclosed (its start kept), the line ends
+            stop = ~ok & w
+            X[rows[stop], h + a[stop]], err[rows[stop], h + a[stop]] = w_from[rows[stop]], np.inf
+            walking[rows[stop]] = False
+            # a prediction failed: walk to the anchor from the previous one, as walk_many does
+            new = ~ok & ~w
+            if new.any():
+                r = rows[new]
+                xf = X[r, h + prev[new]]
+                tgt = targets[r, a[new]]
+                st = xf[:, self.varied_idx]
+                dist = np.abs((tgt - st) / units).max(axis=1, initial=0.0)
+                w_n[r] = np.maximum(1, np.ceil(dist / ANCHOR_STEP)).astype(int)
+                w_step[r] = 1
+                w_from[r], w_start[r] = xf, st
+                walking[r] = True
+                rounds.add(xf, st + (tgt - st) * 1 / w_n[r, None], r)
 
     def solve_grid(self, flat: np.ndarray, shape: tuple[int, ...], x_start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Close the points ``flat`` (C-ordered sub-grid of ``shape``) from ``x_start``.
@@ -791,12 +1200,23 @@ class _Scanner:
                 spine_flat = np.arange(k, len(self.values), self.shape[-1])  # column k of every line
                 self._spine = dict(zip(spine_flat.tolist(), zip(*self.solve_grid(spine_flat, self.shape[:-1],
                                                                                  self.x_nominal))))
-            lines = block.reshape(-1, self.shape[-1])
-            starts = [self._spine[int(l[k])] for l in lines]
-            X0 = np.array([s[0] for s in starts])
-            e0 = np.array([s[1] for s in starts])
-            Xl, el = self.solve_lines_from(X0, e0 <= self.closed_rtol, self.values[lines], k, e0)
-            X, err = Xl.reshape(-1, Xl.shape[-1]), el.reshape(-1)
+            n_line = self.shape[-1]
+            first = int(block[0]) // n_line
+            if not hasattr(self, "_ahead") or first not in self._ahead:
+                # this block's lines and the next ones', up to LOOKAHEAD_POINTS: every line goes
+                # on from its own spine point alone, so solving more lines together (fewer,
+                # larger batches) gives the same poses
+                n_lines = max(len(block) // n_line, LOOKAHEAD_POINTS // n_line)
+                todo = np.arange(first, min(first + n_lines, len(self.values) // n_line))
+                lines = todo[:, None] * n_line + np.arange(n_line)
+                starts = [self._spine[int(l[k])] for l in lines]
+                X0 = np.array([s[0] for s in starts])
+                e0 = np.array([s[1] for s in starts])
+                Xl, el = self.solve_lines_from(X0, e0 <= self.closed_rtol, self.values[lines], k, e0)
+                self._ahead = {int(i): (Xl[j], el[j]) for j, i in enumerate(todo)}
+            mine = [self._ahead.pop(i) for i in range(first, first + len(block) // n_line)]
+            X = np.concatenate([m[0] for m in mine])
+            err = np.concatenate([m[1] for m in mine])
         n = len(block)
         win.X[-n:], win.err[-n:] = X, err
         self.retry_from_neighbours(block, win)
@@ -819,8 +1239,9 @@ class _Scanner:
         points, the singular configurations and the mode changes between grid points.
 
         * workspace boundaries: between a closed point and a neighbour that does not
-          close, bisection on the joint value, continuing from the closed side; the
-          loops stop closing where the forward displacement folds, a singular pose;
+          close, continuing from the closed side (:class:`_BoundarySearch`): the loops stop
+          closing where the forward displacement folds, a singular pose, extrapolated from
+          the closed poses met and then solved for;
         * interior minima of the distance to singularity (below ``tol.refine_distance`` and ten times
           below both neighbours): golden-section search between the neighbours;
         * mode transitions: between closed neighbours of different operation modes,
@@ -828,8 +1249,8 @@ class _Scanner:
           :func:`cdof.operation_modes.locate_transitions`, the same steps).
 
         The three searches run in lockstep: one batched closure a step for every segment
-        of every kind (each row's Newton steps depend on that row alone, so the results
-        are those of separate searches). Returns (boundary points, interior minima,
+        of every kind still searching (each row's Newton steps depend on that row alone, so
+        the results are those of separate searches). Returns (boundary points, interior minima,
         transitions), each point's ``operation_mode`` still to be numbered
         (:meth:`number_modes`).
         """
@@ -839,11 +1260,14 @@ class _Scanner:
         lines, first_pair = self._segments(win, n_block)
         k_last = len(self.axes) - 1
         segs_b, segs_m, segs_t = [], [], []
+        behind_b = []  # per boundary segment, the grid point before its closed end (-1: none closed)
         for line in lines:
             for j in range(max(first_pair, 1), len(line)):
                 a, b = line[j - 1], line[j]
                 if ok[a] != ok[b]:
                     segs_b.append((a, b) if ok[a] else (b, a))
+                    c = j - 2 if ok[a] else j + 1
+                    behind_b.append(int(line[c]) if 0 <= c < len(line) and ok[line[c]] else -1)
             for j in range(max(first_pair - 1, 1), len(line) - 1):
                 i = line[j]
                 if ok[line[j - 1]] and ok[i] and ok[line[j + 1]] and distance[i] < self.tol.refine_distance and \
@@ -855,9 +1279,9 @@ class _Scanner:
         if nb:
             good = np.array([a for a, _ in segs_b])
             bad = np.array([b for _, b in segs_b])
-            bt_lo = self.values[G[good]].copy()
-            bt_hi = self.values[G[bad]].copy()
-            bx_lo = X_all[good].copy()
+            bh = np.array(behind_b)
+            fold = _BoundarySearch(self, self.values[G[good]], self.values[G[bad]], X_all[good], iterations,
+                                   (bh >= 0, self.values[G[np.maximum(bh, 0)]], X_all[np.maximum(bh, 0)]))
         if nm:
             A = np.array([a for a, _, _ in segs_m])
             C = np.array([c for _, _, c in segs_m])
@@ -870,7 +1294,7 @@ class _Scanner:
         if nt:
             TA = np.array([a for a, _ in segs_t])
             TB = np.array([b for _, b in segs_t])
-            key_a = keys_of(self.engine.evaluate(X_all[TA], with_actuation_completion=False))
+            key_a = [self.modes.keys[int(m)] for m in mode[TA]]  # the grid rows' own mode keys
             tt_lo, tx_lo = self.values[G[TA]].copy(), X_all[TA].copy()
             tt_hi = self.values[G[TB]].copy()
 
@@ -879,13 +1303,19 @@ class _Scanner:
             targets[:, k_last] = t
             return targets
 
-        for it in range(max(iterations if nb or nm else 0, transition_iterations if nt else 0)):
+        for it in range(max(iterations if nb or nm else 0, transition_iterations if nt else 0) + 1):
             starts, targets = [], []
-            run_b, run_m, run_t = nb and it < iterations, nm and it < iterations, nt and it < transition_iterations
+            run_m, run_t = nm and it < iterations, nt and it < transition_iterations
+            run_b = bool(nb) and fold.active.any()
             if run_b:
-                b_mid = 0.5 * (bt_lo + bt_hi)
-                starts.append(bx_lo)
-                targets.append(b_mid)
+                xb, tb = fold.propose()
+                run_b = len(xb) > 0
+            if not (run_b or run_m or run_t):
+                break
+            if run_b:
+                nb_run = len(xb)
+                starts.append(xb)
+                targets.append(tb)
             if run_m:
                 c1, c2 = hi - gold * (hi - lo), lo + gold * (hi - lo)
                 starts += [xa, xa]
@@ -898,10 +1328,8 @@ class _Scanner:
             closed = e <= self.closed_rtol
             k = 0
             if run_b:
-                c = closed[k:k + nb]
-                bt_lo[c], bx_lo[c] = b_mid[c], x[k:k + nb][c]
-                bt_hi[~c] = b_mid[~c]
-                k += nb
+                fold.update(x[k:k + nb_run], closed[k:k + nb_run])
+                k += nb_run
             if run_m:
                 x1, x2 = x[k:k + nm], x[k + nm:k + 2 * nm]
                 d12 = self.engine.distance_given(x[k:k + 2 * nm], ref + ref)
@@ -913,13 +1341,16 @@ class _Scanner:
                 k += 2 * nm
             if run_t:
                 xt, ct = x[k:k + nt], closed[k:k + nt]
-                keys = [ModeKey(p, d) for p, d in self.engine.mode_keys(xt)]
-                same = np.array([bool(cl) and kk == ka for cl, kk, ka in zip(ct, keys, key_a)])
+                same = np.zeros(nt, dtype=bool)  # closed in the first point's mode (only closed poses classified)
+                c_i = np.nonzero(ct)[0]
+                if c_i.size:
+                    keys = [ModeKey(p, d) for p, d in self.engine.mode_keys(xt[c_i])]
+                    same[c_i] = [kk == key_a[j] for kk, j in zip(keys, c_i)]
                 tt_lo[same], tx_lo[same] = t_mid[same], xt[same]
                 other = ~same & ct
                 tt_hi[other] = t_mid[other]
                 tt_hi[~ct] = t_mid[~ct]
-        bounds = self._describe_points(bx_lo, bt_lo, "workspace boundary") if nb else []
+        bounds = self._describe_points(*fold.result(), "workspace boundary") if nb else []
         minima: list[dict] = []
         if nm:
             targets = with_last(0.5 * (lo + hi))
@@ -928,11 +1359,12 @@ class _Scanner:
         transitions: list[dict] = []
         if nt:
             pb = self.engine.evaluate(tx_lo)
-            closed = self.residual(pb.x) <= self.closed_rtol
+            res = self.residual(pb.x)
+            found = _engine_columns(self, pb)
             for j, (a, b) in enumerate(segs_t):
-                if not closed[j]:
+                if not res[j] <= self.closed_rtol:
                     continue
-                p = self._point(pb, j, tt_lo[j], "mode transition")
+                p = self._point(pb, j, tt_lo[j], "mode transition", found, res[j])
                 p.update(from_mode=int(mode[a]), to_mode=int(mode[b]), between=[int(G[a]), int(G[b])],
                          values_after={ax.joint: float(tt_hi[j][i]) for i, ax in enumerate(self.axes)})
                 transitions.append(p)
@@ -948,24 +1380,31 @@ class _Scanner:
 
     def _describe_points(self, X: np.ndarray, targets: np.ndarray, where: str) -> list[dict]:
         pb = self.engine.evaluate(X)
-        closed = self.residual(pb.x) <= self.closed_rtol
+        res = self.residual(pb.x)
+        found = _engine_columns(self, pb)
         out = []
         for j in range(len(X)):
-            if not closed[j] or (pb.distance[j] > self.tol.refine_distance and not pb.kinds[j]):
+            if not res[j] <= self.closed_rtol or (pb.distance[j] > self.tol.refine_distance and not pb.kinds[j]):
                 continue  # not closed (no row), or a boundary that is not singular
-            out.append(self._point(pb, j, targets[j], where))
+            out.append(self._point(pb, j, targets[j], where, found, res[j]))
         return out
 
-    def _point(self, pb: PoseBatch, j: int, target: np.ndarray, where: str) -> dict:
+    def _point(self, pb: PoseBatch, j: int, target: np.ndarray, where: str,
+               found: tuple[dict[str, np.ndarray], list[ModeKey]], residual: float) -> dict:
         """A located point; its ``operation_mode`` is numbered later (:meth:`number_modes`),
-        in the order the points are written, its mode key kept until then under ``_key``."""
+        in the order the points are written, its mode key kept until then under ``_key``, and
+        its row's columns (``found`` of the batch ``pb``, see :func:`_engine_columns`; its
+        ``residual``) under ``_row`` (the located rows are written from them, not evaluated again)."""
         e = pb.end_effectors[0]
-        key = keys_of(pb)[j]
+        cols, keys = found
+        key = keys[j]
+        row = {name: arr[j] for name, arr in cols.items()}
+        row["residual"] = float(residual)
         return {"values": {a.joint: float(target[i]) for i, a in enumerate(self.axes)},
                 "kinds": pb.kinds[j] or ["near-singular"], "distance": float(pb.distance[j]),
                 "joint_values": pb.x[j].copy(), "where": where,
                 "ee_dof": int(e.counts.ee_dof[j]), "uncontrolled": int(pb.uncontrolled[j]),
-                "motion_pattern": key.motion_pattern, "operation_mode": -1, "_key": key}
+                "motion_pattern": key.motion_pattern, "operation_mode": -1, "_key": key, "_row": row}
 
     def number_modes(self, points: list[dict]) -> None:
         """Number the operation modes of located points, in this order (modes numbered as met)."""
@@ -973,6 +1412,23 @@ class _Scanner:
             key = p.pop("_key", None)
             if key is not None:
                 p["operation_mode"] = self.modes.index(key)
+
+    def located_columns(self, points: list[dict]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """(residual (L,), every column of :data:`COLUMNS` but ``index``) of the located rows
+        ``points`` (their modes numbered, :meth:`number_modes`), from the columns each kept
+        when it was located (``_row``, dropped here): the same as :func:`_block_columns` at
+        their joint values (the engine's numbers of a pose do not depend on its batch)."""
+        rows = [p.pop("_row") for p in points]
+        err = np.array([r["residual"] for r in rows], dtype=float)
+        if not rows:
+            return err, _placed_columns(self, err, np.zeros(0, dtype=bool), None)
+        names = [k for k in rows[0] if k != "residual"]
+        got = {k: np.array([r[k] for r in rows] + [None], dtype=object)[:-1] if k in TEXT_COLUMNS
+               else np.array([r[k] for r in rows]) for k in names}
+        keys = [ModeKey(p["motion_pattern"], int(r["constraint_rank"])) for p, r in zip(points, rows)]
+        valid = err <= self.closed_rtol  # every located point closed (only those are kept)
+        return err, _placed_columns(self, err, valid, ({k: v[valid] for k, v in got.items()},
+                                                       [k for k, v in zip(keys, valid) if v]))
 
 
 class _Window:
@@ -1192,8 +1648,7 @@ def scan(model, vary: Sequence[ScanAxis | str], *, loops=None, end_effector: str
         sc.number_modes(located)  # as met: after every grid row, in the order the located rows are written
         LX = np.array([p["joint_values"] for p in located]).reshape(len(located), nv)
         LT = np.array([[p["values"][a.joint] for a in axes] for p in located]).reshape(len(located), len(axes))
-        lerr = sc.residual(LX)
-        lcols = _block_columns(sc, LX, lerr, lerr <= sc.closed_rtol)
+        lerr, lcols = sc.located_columns(located)
         if output:
             output.block([P + np.arange(len(located)), np.ones(len(located), dtype=int), LT]
                          + [lcols[name] for name in COLUMNS[1:]] + [LX])
@@ -1235,7 +1690,32 @@ def _result(sc: "_Scanner", axes: list[ScanAxis], values: np.ndarray, store: dic
 
 def _block_columns(sc: "_Scanner", X: np.ndarray, err: np.ndarray, valid: np.ndarray) -> dict[str, np.ndarray]:
     """Every column of a block's rows (see :data:`COLUMNS`), from the engine at the closed points."""
-    n = len(X)
+    rows = np.nonzero(valid)[0]
+    found = _engine_columns(sc, sc.engine.evaluate(X[rows])) if rows.size else None
+    return _placed_columns(sc, err, valid, found)
+
+
+def _engine_columns(sc: "_Scanner", pb: PoseBatch) -> tuple[dict[str, np.ndarray], list[ModeKey]]:
+    """The engine's columns of closed rows from their :class:`PoseBatch` (every column of
+    :data:`COLUMNS` but ``closed``, ``residual`` and ``operation_mode``), and their mode keys."""
+    e = pb.end_effectors[0]
+    cols: dict[str, np.ndarray] = {
+        "within_limits": pb.within_limits.astype(int), "mobility": pb.mobility, "finite_mobility": pb.finite_mobility,
+        "ee_dof": e.counts.ee_dof, "constraint_rank": e.counts.constraint_rank, "uncontrolled": pb.uncontrolled,
+        "cdof": pb.cdof, "ik_motions": e.counts.ik_motions, "controlled": pb.controlled.astype(int),
+        "singular": pb.singular.astype(int), "distance": pb.distance}
+    keys = keys_of(pb)
+    cols["motion_pattern"] = np.array([k.motion_pattern for k in keys] + [None], dtype=object)[:-1]
+    cols["singularity"] = np.array(["+".join(k) for k in pb.kinds] + [None], dtype=object)[:-1]
+    return cols, keys
+
+
+def _placed_columns(sc: "_Scanner", err: np.ndarray, valid: np.ndarray,
+                    found: tuple[dict[str, np.ndarray], list[ModeKey]] | None) -> dict[str, np.ndarray]:
+    """Every column of :data:`COLUMNS` (but ``index``) of ``n`` rows, ``found`` (from
+    :func:`_engine_columns`) holding the closed ones' (``valid``, in order); the others
+    are the failed rows' (-1, "no-closure"). Operation modes numbered by ``sc.modes`` in row order."""
+    n = len(err)
     rows = np.nonzero(valid)[0]
     cols: dict[str, np.ndarray] = {
         "closed": valid.astype(int), "residual": err, "within_limits": np.zeros(n, dtype=int),
@@ -1246,26 +1726,12 @@ def _block_columns(sc: "_Scanner", X: np.ndarray, err: np.ndarray, valid: np.nda
         cols[name] = np.full(n, -1, dtype=int)
     cols["controlled"] = np.zeros(n, dtype=int)
     cols["singular"] = np.zeros(n, dtype=int)
-    if rows.size == 0:
+    if rows.size == 0 or found is None:
         return cols
-    pb = sc.engine.evaluate(X[rows])
-    e = pb.end_effectors[0]
-    keys = keys_of(pb)
-    cols["within_limits"][rows] = pb.within_limits.astype(int)
-    cols["mobility"][rows] = pb.mobility
-    cols["finite_mobility"][rows] = pb.finite_mobility
-    cols["ee_dof"][rows] = e.counts.ee_dof
-    cols["constraint_rank"][rows] = e.counts.constraint_rank
-    cols["uncontrolled"][rows] = pb.uncontrolled
-    cols["cdof"][rows] = pb.cdof
-    cols["ik_motions"][rows] = e.counts.ik_motions
-    cols["controlled"][rows] = pb.controlled.astype(int)
-    cols["singular"][rows] = pb.singular.astype(int)
-    cols["distance"][rows] = pb.distance
-    for j, r in enumerate(rows):
-        cols["motion_pattern"][r] = keys[j].motion_pattern
-        cols["operation_mode"][r] = sc.modes.index(keys[j])
-        cols["singularity"][r] = "+".join(pb.kinds[j])
+    got, keys = found
+    for name, arr in got.items():
+        cols[name][rows] = arr
+    cols["operation_mode"][rows] = [sc.modes.index(k) for k in keys]
     return cols
 
 
