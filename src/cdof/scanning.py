@@ -98,15 +98,11 @@ MARGIN_MIN = 1e-3
 #: lowers the fold measure below this fraction of what it was (see :class:`_BoundarySearch`).
 CREEP_RATIO = 0.99
 #: The fold's extended system (:meth:`_Scanner.solve_fold`): iterations at most, the
-#: forward-difference step [scaled units], the largest step [scaled units], and how small
-#: ``|J_f v|`` must be against J_f's largest singular value.
+#: forward-difference step [scaled units] and the largest step [scaled units] (how small
+#: ``|J_f v|`` must be: :attr:`Tolerances.fold_null_rtol`).
 FOLD_ITERATIONS = 8
 FOLD_FD_STEP = 1e-7
 FOLD_MAX_STEP = 0.05
-FOLD_NULL_RTOL = 1e-10
-#: A boundary search solves for the fold itself once the fold measure (sigma_min / sigma_max)^2
-#: at its closed pose is below this (see :class:`_BoundarySearch`).
-FOLD_START = 1e-6
 #: Largest magnitude of a scanned joint value [rad or m] (as for numbers in the model files).
 MAX_JOINT_VALUE = 1e9
 #: Largest number of grid points of a scan (one axis or all together).
@@ -477,7 +473,7 @@ class _BoundarySearch:
     pointing into the bracket (a boundary that is no fold; a mechanism whose held joints
     leave a self-motion, ``model=False``) the step bisects the bracket.
 
-    Once the closed pose is near the fold (``f <= FOLD_START``) the fold is solved for
+    Once the closed pose is near the fold (``f <= tol.fold_start``) the fold is solved for
     (:meth:`_Scanner.solve_fold`: the extended system, quadratic convergence where plain
     closure converges slowly); a solution that closes, lies within the segment and is
     singular by the engine (distance below ``d_stop``) ends the search there. Otherwise the
@@ -514,6 +510,7 @@ class _BoundarySearch:
         #: uncertain. It is checked where ``f`` has fallen below ``f_stop`` (first
         #: ``d_stop^2``; a hundred times lower each time the distance is not yet that small)
         self.d_stop = sc.tol.rank_rtol / sc.tol.uncertain_gap
+        self.fold_start = sc.tol.fold_start
         self.f_stop = np.full(S, self.d_stop ** 2)
         self.ref: list[dict[str, int]] = []
         if self.model and S:
@@ -593,12 +590,12 @@ class _BoundarySearch:
 
     def _fold(self, rows: np.ndarray) -> np.ndarray:
         """Solve for the fold itself (:meth:`_Scanner.solve_fold`) on the rows whose closed pose
-        has come near one (``f <= FOLD_START``; again where ``f`` has fallen a hundredfold since
+        has come near one (``f <= tol.fold_start``; again where ``f`` has fallen a hundredfold since
         the last try); where it converges to a closed pose
         within the segment, singular by the engine (distance below ``d_stop``), that is the
         row's result. Returns, per row of ``rows``, whether it is done so."""
         done = np.zeros(len(rows), dtype=bool)
-        try_ = np.nonzero(self.f[rows] <= np.minimum(FOLD_START, 1e-2 * self.fold_tried[rows]))[0]
+        try_ = np.nonzero(self.f[rows] <= np.minimum(self.fold_start, 1e-2 * self.fold_tried[rows]))[0]
         if try_.size == 0:
             return done
         r = rows[try_]
@@ -736,7 +733,7 @@ class _Scanner:
         ``B (nf + 1)`` poses an iteration.
 
         Returns (x (B, nv) the poses, ok (B,) bool: converged, the closure residual below
-        ``tol.closure_rtol`` and ``|J_f v|`` below ``FOLD_NULL_RTOL`` times J_f's largest
+        ``tol.closure_rtol`` and ``|J_f v|`` below ``tol.fold_null_rtol`` times J_f's largest
         singular value). A step moves no joint by more than :data:`FOLD_MAX_STEP` (scaled), so
         a pose ends within ``FOLD_ITERATIONS * FOLD_MAX_STEP`` of its start: the fold of its
         branch (near a fold the branch moves as the square root of the held value's change,
@@ -784,7 +781,7 @@ class _Scanner:
             F = np.concatenate([r, F2, (np.einsum("bf,bf->b", cl, vl) - 1.0)[:, None]], axis=1)
             smax = np.linalg.norm(Jf0, ord=2, axis=(1, 2))
             good = (np.abs(r).max(axis=1) <= self.tol.closure_rtol) & \
-                (np.abs(F2).max(axis=1) <= FOLD_NULL_RTOL * smax)
+                (np.abs(F2).max(axis=1) <= self.tol.fold_null_rtol * smax)
             ok[live[good]] = True
             step = np.zeros((b, 2 * nf + 1))
             for i in np.nonzero(~good)[0]:
@@ -1213,7 +1210,8 @@ class _Scanner:
                 X0 = np.array([s[0] for s in starts])
                 e0 = np.array([s[1] for s in starts])
                 Xl, el = self.solve_lines_from(X0, e0 <= self.closed_rtol, self.values[lines], k, e0)
-                self._ahead = {int(i): (Xl[j], el[j]) for j, i in enumerate(todo)}
+                self._ahead: dict[int, tuple[np.ndarray, np.ndarray]] = {int(i): (Xl[j], el[j])
+                                                                         for j, i in enumerate(todo)}
             mine = [self._ahead.pop(i) for i in range(first, first + len(block) // n_line)]
             X = np.concatenate([m[0] for m in mine])
             err = np.concatenate([m[1] for m in mine])
@@ -1306,7 +1304,7 @@ class _Scanner:
         for it in range(max(iterations if nb or nm else 0, transition_iterations if nt else 0) + 1):
             starts, targets = [], []
             run_m, run_t = nm and it < iterations, nt and it < transition_iterations
-            run_b = bool(nb) and fold.active.any()
+            run_b = bool(nb) and bool(fold.active.any())
             if run_b:
                 xb, tb = fold.propose()
                 run_b = len(xb) > 0

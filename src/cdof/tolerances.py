@@ -111,6 +111,11 @@ class Tolerances:
         branch_halvings: successive halvings of a failing substep before a continuation
             stops (the last pose of the branch; the smallest substep is
             ``branch_step / 2**branch_halvings``).
+        fold_start: a scan's search for a workspace boundary solves for the fold itself
+            (closure plus ``J_f v = 0``) once ``(sigma_min / sigma_max)^2`` of the free
+            joints' closure Jacobian at its closed pose is below this.
+        fold_null_rtol: the fold's extended system is solved when ``|J_f v|`` is below
+            this times the largest singular value of ``J_f`` (and the loops close).
     """
 
     rank_rtol: float = 1e-5
@@ -151,6 +156,8 @@ class Tolerances:
     branch_straightness: float = 0.05
     branch_max_jump: float = 0.25
     branch_halvings: int = 12
+    fold_start: float = 1e-6
+    fold_null_rtol: float = 1e-10
 
     def __post_init__(self) -> None:
         from .errors import ArgumentError
