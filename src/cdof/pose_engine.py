@@ -614,12 +614,15 @@ class PoseEngine:
         lock = set(self.locked)
         cur = self._remaining(S, [lock], C)[0]
         F0 = self._remaining(S, [set()], C)[0][1]
-        cands = [(n, c) for n, c in self.candidates if c not in lock and not self._ee_fixed_only(S, c, C)]
+        fixed_only = self._ee_fixed_only(S, C)
+        cands = [(n, c) for n, c in self.candidates if c not in lock and not fixed_only(c)]
         _, cur, added, rounds = complete_greedily(lock, cur, cands, lambda locks: self._remaining(S, locks, C))
         return F0 - cur[1], tuple(added), tuple(rounds)
 
-    def _ee_fixed_only(self, S: np.ndarray, col: int, C: np.ndarray | None = None) -> bool:
-        """True when joint column ``col`` moves only in motions that fix every end-effector."""
+    def _ee_fixed_only(self, S: np.ndarray, C: np.ndarray | None = None) -> Callable[[int], bool]:
+        """At one configuration's scaled edge screws ``S`` (n_lambda, 6): a test of an edge
+        column, True when that joint moves only in motions that fix every end-effector
+        (the motions that move an end-effector are decomposed once, for every column)."""
         sg = self.plans[0].whole
         keep = np.ones(len(sg.cols), dtype=bool)
         A = closure_rows(S[None], sg, keep, None if C is None else C[None])[0]
@@ -631,13 +634,13 @@ class PoseEngine:
         else:
             N = np.eye(n)
         if N.shape[1] == 0:
-            return True
+            return lambda col: True
         E = np.concatenate([path_rows(S[None], sg, node, keep)[0] for _, node in self.ees], axis=0) @ N
         _, sv, vt = np.linalg.svd(E, full_matrices=True)
         r = int(np.count_nonzero(sv > self.tol.rank_rtol * (sv[0] if sv.size else 0.0)))
-        moving = N @ vt[:r].T  # motions that move an end-effector
-        j = int(np.nonzero(sg.cols == col)[0][0])
-        return bool(np.abs(moving[j]).max(initial=0.0) <= self.tol.rank_rtol)
+        moving = np.abs(N @ vt[:r].T).max(axis=1, initial=0.0)  # per column: its largest share in them
+        position = {int(c): j for j, c in reversed(list(enumerate(sg.cols)))}  # a column's first place
+        return lambda col: bool(moving[position[col]] <= self.tol.rank_rtol)
 
     # ---------------------------------------------------------------- everything
     def evaluate(self, X: np.ndarray, with_actuation_completion: bool = True) -> PoseBatch:
