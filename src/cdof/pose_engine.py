@@ -583,22 +583,22 @@ class PoseEngine:
     # ---------------------------------------------------------------- actuation (Eq. 30)
     def _remaining(self, S: np.ndarray, locks: list[set[int]], C: np.ndarray | None = None) -> list[tuple[int, int]]:
         """(free end-effector motions summed over end-effectors, mobility) for each lock set,
-        at one configuration's scaled edge screws ``S`` (n_lambda, 6)."""
+        at one configuration's scaled edge screws ``S`` (n_lambda, 6). Lock sets that keep
+        as many columns (a round's candidates) are decomposed in one batch."""
         sg = self.plans[0].whole
-        out = []
-        mats_A, mats_E = [], []
-        for lock in locks:
-            keep = np.array([c not in lock for c in sg.cols], dtype=bool)
-            A = closure_rows(S[None], sg, keep, None if C is None else C[None])
-            mats_A.append(A)
-            mats_E.append([np.concatenate([A, path_rows(S[None], sg, node, keep)], axis=1) for _, node in self.ees])
-        for A, Es in zip(mats_A, mats_E):
-            n = A.shape[2]
-            F = n - int(ranks_of(relative_singular_values(A), self.tol.rank_rtol)[0]) if A.shape[1] else n
-            free = 0
-            for E in Es:
-                free += F - (n - int(ranks_of(relative_singular_values(E), self.tol.rank_rtol)[0]))
-            out.append((free, F))
+        out: list[tuple[int, int]] = [(0, 0)] * len(locks)
+        keeps = [np.array([c not in lock for c in sg.cols], dtype=bool) for lock in locks]
+        C1 = None if C is None else C[None]
+        for n in sorted({int(k.sum()) for k in keeps}):
+            group = [i for i, k in enumerate(keeps) if int(k.sum()) == n]
+            A = np.concatenate([closure_rows(S[None], sg, keeps[i], C1) for i in group])  # (g, m, n)
+            F = n - ranks_of(relative_singular_values(A), self.tol.rank_rtol) if A.shape[1] else np.full(len(group), n)
+            free = np.zeros(len(group), dtype=int)
+            for _, node in self.ees:
+                E = np.concatenate([A, np.concatenate([path_rows(S[None], sg, node, keeps[i]) for i in group])], axis=1)
+                free += F - (n - ranks_of(relative_singular_values(E), self.tol.rank_rtol))
+            for g, i in enumerate(group):
+                out[i] = (int(free[g]), int(F[g]))
         return out
 
     def complete_actuation(self, S: np.ndarray, C: np.ndarray | None = None) -> tuple[int, tuple[str, ...], tuple[int, ...]]:
