@@ -1199,20 +1199,24 @@ class _Scanner:
                                                                                  self.x_nominal))))
             n_line = self.shape[-1]
             first = int(block[0]) // n_line
-            if not hasattr(self, "_ahead") or first not in self._ahead:
-                # this block's lines and the next ones', up to LOOKAHEAD_POINTS: every line goes
-                # on from its own spine point alone, so solving more lines together (fewer,
-                # larger batches) gives the same poses
-                n_lines = max(len(block) // n_line, LOOKAHEAD_POINTS // n_line)
-                todo = np.arange(first, min(first + n_lines, len(self.values) // n_line))
+            need = range(first, first + len(block) // n_line)
+            ahead: dict[int, tuple[np.ndarray, np.ndarray]] = getattr(self, "_ahead", {})
+            missing = [i for i in need if i not in ahead]
+            if missing:
+                # this block's lines not yet closed and the next ones', up to LOOKAHEAD_POINTS:
+                # every line goes on from its own spine point alone, so solving more lines
+                # together (fewer, larger batches) gives the same poses
+                start = missing[0]
+                n_lines = max(need.stop - start, LOOKAHEAD_POINTS // n_line)
+                todo = np.arange(start, min(start + n_lines, len(self.values) // n_line))
                 lines = todo[:, None] * n_line + np.arange(n_line)
                 starts = [self._spine[int(l[k])] for l in lines]
                 X0 = np.array([s[0] for s in starts])
                 e0 = np.array([s[1] for s in starts])
                 Xl, el = self.solve_lines_from(X0, e0 <= self.closed_rtol, self.values[lines], k, e0)
-                self._ahead: dict[int, tuple[np.ndarray, np.ndarray]] = {int(i): (Xl[j], el[j])
-                                                                         for j, i in enumerate(todo)}
-            mine = [self._ahead.pop(i) for i in range(first, first + len(block) // n_line)]
+                ahead.update({int(i): (Xl[j], el[j]) for j, i in enumerate(todo)})
+            self._ahead = ahead
+            mine = [ahead.pop(i) for i in need]
             X = np.concatenate([m[0] for m in mine])
             err = np.concatenate([m[1] for m in mine])
         n = len(block)
