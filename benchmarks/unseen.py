@@ -48,7 +48,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "benchmarks"))
 sys.path.insert(0, str(REPO / "src"))
 
-from scan import Straightforward, _compiled  # noqa: E402
+from scan import ALL_CPUS, Straightforward, _compiled  # noqa: E402  (importing scan pins this process to one CPU)
 
 INERTIAL = ('<inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.1"/>'
             '<inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="0.0001"/></inertial>')
@@ -178,8 +178,10 @@ def run_scan(path: Path, varied: list[str], n: int, span: float, out: Path, jobs
         cmd += ["--jobs", jobs]
     env = {**os.environ, "PYTHONPATH": str(REPO / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")}
     env.pop("PYTHONDONTWRITEBYTECODE", None)  # as installed: bytecode kept
+    # the default run gets every core back (this process is pinned to one by benchmarks/scan.py)
+    every_core = (lambda: os.sched_setaffinity(0, ALL_CPUS)) if jobs is None and ALL_CPUS else None
     t = time.perf_counter()
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env, preexec_fn=every_core)
     _, status, ru = os.wait4(p.pid, 0)
     wall = time.perf_counter() - t
     text = p.stdout.read().decode() if p.stdout else ""
