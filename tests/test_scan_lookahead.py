@@ -29,3 +29,21 @@ def test_lines_closed_ahead_give_the_same_poses(monkeypatch):
     np.testing.assert_array_equal(ahead.joint_values, plain.joint_values)
     for name in ("mobility", "ee_dof", "cdof", "controlled", "distance", "residual"):
         np.testing.assert_array_equal(getattr(ahead, name), getattr(plain, name))
+
+
+def _rows(path) -> list[str]:
+    return [line for line in Path(path).read_text().splitlines() if not line.startswith("#")]
+
+
+def test_a_block_scan_writes_the_rows_of_the_whole_grid_scan(tmp_path):
+    """Every block continues its lines from the whole grid's spine (closed once per process),
+    so the rows are those of one whole-grid scan, whatever the blocks; also on a symmetric
+    grid, where two spine columns are equally near the nominal pose."""
+    from cdof.scan_blocks import plan_blocks, scan_in_blocks
+
+    for vary in (["P1=-0.04:0.04:9", "P2=-0.04:0.04:6", "P3=-0.04:0.04:8"], ["P1=-0.03:0.03:5", "P2=-0.03:0.03:40"]):
+        axes = [scanning.parse_vary(v) for v in vary]
+        assert len(plan_blocks(axes, 60)) >= 3
+        scan_in_blocks(ROBOT, vary, jobs=1, out=tmp_path / "blocks.csv", keep=False, target_points=60, force=True)
+        scanning.scan(load(ROBOT), vary, out=tmp_path / "whole.csv", progress=False, force=True)
+        assert _rows(tmp_path / "blocks.csv") == _rows(tmp_path / "whole.csv")

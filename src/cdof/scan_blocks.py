@@ -330,6 +330,24 @@ def warm_worker(files: tuple[str, str | None, tuple[str, ...] | None]) -> None:
         _LOADED.clear()
 
 
+#: The whole grid's closed spine, per job, in this process (:func:`_grid_spine`).
+_SPINES: dict = {}
+
+
+def _grid_spine(job: ScanJob, loaded):
+    """The closed spine of the job's whole grid (two or more axes), closed once per process
+    and job (:func:`cdof.scanning.close_spine`: a pure function of the job, so every process
+    and cluster worker continues a block's lines from the same points)."""
+    from .scanning import close_spine
+
+    key = (job.model, job.model_sha256, job.axes, job.loops, job.end_effector, job.actuated,
+           tuple(sorted(job.at.items())), job.tol, job.use_limits)
+    if key not in _SPINES:
+        _SPINES.clear()  # one scan at a time
+        _SPINES[key] = close_spine(loaded, job.axes, job.end_effector, dict(job.at), job.tol, job.use_limits)
+    return _SPINES[key]
+
+
 def run_block(job: ScanJob, block: Block, keep_result: bool = True) -> BlockOutput:
     """Scan one block (a pure function of ``job`` and ``block``).
 
@@ -354,9 +372,14 @@ def run_block(job: ScanJob, block: Block, keep_result: bool = True) -> BlockOutp
     inner = math.prod(a.n for a in job.axes[1:])
     owned, computed = block.stop - block.start, (block.compute_stop - block.first_row) * inner
     memory = MemoryOutput()
+    spine = None
+    if len(job.axes) > 1:  # the lines continue from the whole grid's spine, closed once per process
+        lines_per_row = math.prod(a.n for a in job.axes[1:-1])
+        spine = _grid_spine(job, loaded).for_rows(block.first_row, block.compute_stop - block.first_row,
+                                                  lines_per_row, job.axes[-1].n)
     res = scan(loaded, axes, loops=job.loops, end_effector=job.end_effector, at=dict(job.at), tol=job.tol,
                out=memory, progress=False, use_limits=job.use_limits, strict=job.strict,
-               keep=True if keep_result or computed != owned else None)
+               keep=True if keep_result or computed != owned else None, spine=spine)
     text = memory.text
     preamble, header, rows, trailer, marker = _split_file(text)
     preamble = [_whole_grid_record(r, sub0, whole0) for r in preamble]

@@ -686,6 +686,8 @@ class _Scanner:
                                                            self.scale.length_scale_m)
         self.shape = tuple(a.n for a in axes)
         self.values = GridValues([a.values for a in axes])
+        #: the spine's column along the last axis when the spine is given (a block of a larger grid)
+        self._spine_column: int | None = None
         self.grid_size = len(self.values)
         self.joints = movable
 
@@ -1192,7 +1194,9 @@ class _Scanner:
             X, err = self.solve_grid(block, (len(block),), x_start)
         else:
             # the spine: the column of grid lines nearest the nominal pose
-            k = self._nearest(self.values[np.arange(self.shape[-1])], self.x_nominal)
+            k = self._spine_column  # given with the spine (a block of a larger grid)
+            if k is None:
+                k = self._nearest(self.values[np.arange(self.shape[-1])], self.x_nominal)
             if not hasattr(self, "_spine"):
                 spine_flat = np.arange(k, len(self.values), self.shape[-1])  # column k of every line
                 self._spine = dict(zip(spine_flat.tolist(), zip(*self.solve_grid(spine_flat, self.shape[:-1],
@@ -1499,13 +1503,53 @@ def _progress(done: int, total: int, started: float, stream) -> None:
     stream.flush()
 
 
+@dataclass(frozen=True)
+class GridSpine:
+    """The closed spine of a grid of two or more axes: along the last axis, the column ``k``
+    nearest the nominal pose; on it, one closed point per grid line (lines numbered in C
+    order over the other axes), as a scan of the whole grid closes them.
+
+    Attributes:
+        column: ``k``.
+        points: line number -> (closed joint values (nv,), residual).
+    """
+
+    column: int
+    points: dict
+
+    def for_rows(self, first_row: int, n_rows: int, lines_per_row: int, n_last: int) -> tuple[int, dict]:
+        """``(k, points)``: the spine points of the lines of the ``n_rows`` rows from
+        ``first_row`` of the first axis (``lines_per_row`` lines each, ``n_last`` points a
+        line), keyed by the flat grid index within those rows of each line's point in
+        column ``k`` (the whole grid's column: on a symmetric grid two columns may be
+        equally near the nominal pose, and the block must take the grid's)."""
+        base = first_row * lines_per_row
+        return self.column, {local * n_last + self.column: self.points[base + local]
+                             for local in range(n_rows * lines_per_row)}
+
+
+def close_spine(loaded: LoadedMechanism, axes: Sequence[ScanAxis], end_effector: str | None = None,
+                at: dict[str, float] | None = None, tol: Tolerances | None = None,
+                use_limits: bool = True) -> GridSpine:
+    """The :class:`GridSpine` of the grid of ``axes`` (two or more), closed from the nominal
+    pose as :func:`scan` closes it for the whole grid: a block of rows scanned with it
+    (``scan(..., spine=)``) continues its lines from the same points, wherever it runs."""
+    tol = tol or Tolerances()
+    sc = _Scanner(loaded, list(axes), end_effector, dict(at or {}), tol, use_limits)
+    n_last = sc.shape[-1]
+    k = sc._nearest(sc.values[np.arange(n_last)], sc.x_nominal)
+    spine_flat = np.arange(k, len(sc.values), n_last)
+    X, err = sc.solve_grid(spine_flat, sc.shape[:-1], sc.x_nominal)
+    return GridSpine(k, {line: (X[line], err[line]) for line in range(len(spine_flat))})
+
+
 def scan(model, vary: Sequence[ScanAxis | str], *, loops=None, end_effector: str | None = None,
          actuated: Sequence[str] | None = None, at: dict[str, float] | None = None,
          tol: Tolerances | None = None, out: "str | os.PathLike | scan_files.MemoryOutput | None" = None,
          resume: bool = False,
          progress: bool | None = None, on_block: Callable[[int, int], None] | None = None,
          use_limits: bool = True, strict: bool = False, force: bool = False,
-         keep: bool | None = None) -> ScanResult:
+         keep: bool | None = None, spine: tuple[int, dict] | None = None) -> ScanResult:
     """Scan a grid of actuator values; return every point's counts as numpy arrays.
 
     Args:
@@ -1530,6 +1574,11 @@ def scan(model, vary: Sequence[ScanAxis | str], *, loops=None, end_effector: str
             streamed to ``out`` block by block and not kept: memory stays flat (a few
             blocks' worth) however large the grid; the result's per-point arrays are
             then empty and :attr:`ScanResult.counts` holds the summary.
+        spine: for a grid of two or more axes that is a run of rows of the first axis of
+            a larger grid (a block of a block scan), ``(k, points)``: that grid's spine column
+            and the closed spine points of this grid's lines (:meth:`GridSpine.for_rows` of
+            :func:`close_spine`); the lines continue from them instead of from a spine closed
+            for this grid alone.
 
     Every number of a row comes from :class:`cdof.pose_engine.PoseEngine` at the row's
     closed joint values, as ``cdof check --at`` computes it there. Continuation follows
@@ -1552,6 +1601,8 @@ def scan(model, vary: Sequence[ScanAxis | str], *, loops=None, end_effector: str
                          f"{MAX_POINTS:,}; scan a coarser grid")
     loaded = model if isinstance(model, LoadedMechanism) else load(model, loops, actuated, None)
     sc = _Scanner(loaded, axes, end_effector, dict(at or {}), tol, use_limits)
+    if spine is not None and len(axes) > 1:
+        sc._spine_column, sc._spine = int(spine[0]), dict(spine[1])
     if strict and sc.warnings:
         raise InputError(sc.warnings[0] + " (--strict)")
     P = len(sc.values)
