@@ -47,3 +47,15 @@ def test_a_block_scan_writes_the_rows_of_the_whole_grid_scan(tmp_path):
         scan_in_blocks(ROBOT, vary, jobs=1, out=tmp_path / "blocks.csv", keep=False, target_points=60, force=True)
         scanning.scan(load(ROBOT), vary, out=tmp_path / "whole.csv", progress=False, force=True)
         assert _rows(tmp_path / "blocks.csv") == _rows(tmp_path / "whole.csv")
+
+
+def test_a_grid_of_very_many_lines_closes_each_blocks_spine_on_its_own(tmp_path, monkeypatch):
+    from cdof import scan_blocks
+
+    monkeypatch.setattr(scan_blocks, "SPINE_MAX_LINES", 10)  # this grid has 54 lines
+    scan_blocks._SPINES.clear()
+    vary = ["P1=-0.04:0.04:9", "P2=-0.04:0.04:6", "P3=-0.04:0.04:8"]
+    got = scan_blocks.scan_in_blocks(ROBOT, vary, jobs=1, out=tmp_path / "blocks.csv", keep=True, target_points=60,
+                                     force=True)
+    assert not scan_blocks._SPINES  # no whole-grid spine was closed
+    assert got.result is not None and got.result.closed.all() and len(got.result.closed) == 9 * 6 * 8

@@ -332,6 +332,9 @@ def warm_worker(files: tuple[str, str | None, tuple[str, ...] | None]) -> None:
 
 #: The whole grid's closed spine, per job, in this process (:func:`_grid_spine`).
 _SPINES: dict = {}
+#: Grids with more lines than this close each block's spine on its own instead (the whole
+#: grid's would not fit in flat memory: one pose a line).
+SPINE_MAX_LINES = 200_000
 
 
 def _grid_spine(job: ScanJob, loaded):
@@ -373,8 +376,9 @@ def run_block(job: ScanJob, block: Block, keep_result: bool = True) -> BlockOutp
     owned, computed = block.stop - block.start, (block.compute_stop - block.first_row) * inner
     memory = MemoryOutput()
     spine = None
-    if len(job.axes) > 1:  # the lines continue from the whole grid's spine, closed once per process
-        lines_per_row = math.prod(a.n for a in job.axes[1:-1])
+    lines_per_row = math.prod(a.n for a in job.axes[1:-1])
+    if len(job.axes) > 1 and whole0.n * lines_per_row <= SPINE_MAX_LINES:
+        # the lines continue from the whole grid's spine, closed once per process
         spine = _grid_spine(job, loaded).for_rows(block.first_row, block.compute_stop - block.first_row,
                                                   lines_per_row, job.axes[-1].n)
     res = scan(loaded, axes, loops=job.loops, end_effector=job.end_effector, at=dict(job.at), tol=job.tol,
