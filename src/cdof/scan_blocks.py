@@ -332,9 +332,10 @@ def warm_worker(files: tuple[str, str | None, tuple[str, ...] | None]) -> None:
 
 #: The whole grid's closed spine, per job, in this process (:func:`_grid_spine`).
 _SPINES: dict = {}
-#: Grids with more lines than this close each block's spine on its own instead (the whole
-#: grid's would not fit in flat memory: one pose a line).
-SPINE_MAX_LINES = 200_000
+#: Grids with more lines than this close each block's spine on its own instead (closing the
+#: whole grid's at once would raise the peak memory: one pose a line, and its kinematics
+#: while it is closed; a 216^3 grid has 46,656 lines: 279 MB peak against 242 MB).
+SPINE_MAX_LINES = 20_000
 
 
 def _grid_spine(job: ScanJob, loaded):
