@@ -288,11 +288,11 @@ def _union_of_reciprocals(bases: list[np.ndarray], counts: list[int] | None, ful
     rel = np.zeros((B, 6))
     rank = np.zeros(B, dtype=int)
     twists = np.zeros((B, 6, 6)) if free else None
-    per_chain = counts if counts is not None else [6] * len(bases)
-    n = sum(per_chain)
+    n = sum(counts) if counts is not None else 6
     compact = np.nonzero(full)[0] if counts is not None and full is not None and n < 6 else np.zeros(0, dtype=int)
     if compact.size:
-        W = np.concatenate([b[compact, 6 - c:] for b, c in zip(bases, per_chain)], axis=1)  # (b, n, 6)
+        assert counts is not None
+        W = np.concatenate([b[compact, 6 - c:] for b, c in zip(bases, counts)], axis=1)  # (b, n, 6)
         if n:
             ev = np.linalg.eigvalsh(W @ W.transpose(0, 2, 1))[:, ::-1]
             sv = np.sqrt(np.clip(ev, 0.0, None))
@@ -533,8 +533,9 @@ def rank_bounds(plan: CountPlan, counts: BatchCounts, rtol: float) -> dict[str, 
     The rank of a matrix can only rise nearby (lower semicontinuity), never above its
     number of rows or columns. The chains' reciprocal screws: chain ``i`` with ``k``
     columns has rank at most ``min(k, 6)`` (with loops of its own, ``k`` is the dimension
-    of its closure's null space, constant nearby where the closure has its bound); where every chain has that rank, each gives
-    ``6 - k`` reciprocal screws near the pose, and their union at most
+    of its closure's null space, constant nearby where the closure has its bound); where
+    every chain has that rank, each gives ``6 - k`` reciprocal screws near the pose, and
+    their union at most
     ``min(6, sum(6 - k))``. A pose where every spectrum reaches its bound therefore has
     the same ranks at every nearby pose: it is regular, with no need to sample nearby
     poses. (Valid only when every bound is met at once: the union's bound assumes the

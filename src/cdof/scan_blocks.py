@@ -334,7 +334,7 @@ def warm_worker(files: tuple[str, str | None, tuple[str, ...] | None]) -> None:
 _SPINES: dict = {}
 #: Grids with more lines than this close each block's spine on its own instead (closing the
 #: whole grid's at once would raise the peak memory: one pose a line, and its kinematics
-#: while it is closed; a 216^3 grid has 46,656 lines: 279 MB peak against 242 MB).
+#: while it is closed; a 216^3 grid has 46,656 lines: 279 MB peak against 259 MB).
 SPINE_MAX_LINES = 20_000
 
 
@@ -947,8 +947,9 @@ def run_command(args, warnings_hook=None) -> int:
 
 
 def _prestart_workers(args, opts) -> None:
-    """Start the worker processes of a local scan of more than one block now, while this
-    process loads the model and prepares the file (:func:`cdof.parallel.prestart`)."""
+    """Start the worker processes of a local scan of at least :data:`MIN_PARALLEL_BLOCKS`
+    blocks now, while this process loads the model and prepares the file
+    (:func:`cdof.parallel.prestart`)."""
     from .parallel import prestart, resolve_jobs
 
     if args.scheduler is not None or getattr(args, "resume", False):

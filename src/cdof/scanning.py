@@ -686,8 +686,9 @@ class _Scanner:
                                                            self.scale.length_scale_m)
         self.shape = tuple(a.n for a in axes)
         self.values = GridValues([a.values for a in axes])
-        #: the spine's column along the last axis when the spine is given (a block of a larger grid)
+        #: the spine (:meth:`spine`): its column along the last axis and its closed poses
         self._spine_column: int | None = None
+        self._spine: dict | None = None
         self.grid_size = len(self.values)
         self.joints = movable
 
@@ -1187,20 +1188,26 @@ class _Scanner:
         first axis (``prod(shape[1:])`` back), and for a 1-D scan the last two points."""
         return max(2, math.prod(self.shape[1:])) if len(self.shape) == 1 else math.prod(self.shape[1:])
 
+    def spine(self) -> tuple[int, dict]:
+        """``(k, points)``: the spine of a grid of two or more axes, the column ``k`` of grid
+        lines nearest the nominal pose along the last axis and one closed pose a line
+        there, keyed by its flat grid index (closed once, from the nominal pose, unless
+        given: ``scan(spine=)``)."""
+        if self._spine_column is None:
+            self._spine_column = self._nearest(self.values[np.arange(self.shape[-1])], self.x_nominal)
+        if self._spine is None:
+            spine_flat = np.arange(self._spine_column, len(self.values), self.shape[-1])  # column k of every line
+            self._spine = dict(zip(spine_flat.tolist(), zip(*self.solve_grid(spine_flat, self.shape[:-1],
+                                                                             self.x_nominal))))
+        return self._spine_column, self._spine
+
     def close_block(self, block: np.ndarray, win: "_Window") -> None:
         """Close every point of a block (results into the window's last ``len(block)`` rows)."""
         if len(self.shape) == 1:
             x_start = self.x_nominal if int(block[0]) == 0 or win.last_closed is None else win.last_closed
             X, err = self.solve_grid(block, (len(block),), x_start)
         else:
-            # the spine: the column of grid lines nearest the nominal pose
-            k = self._spine_column  # given with the spine (a block of a larger grid)
-            if k is None:
-                k = self._nearest(self.values[np.arange(self.shape[-1])], self.x_nominal)
-            if not hasattr(self, "_spine"):
-                spine_flat = np.arange(k, len(self.values), self.shape[-1])  # column k of every line
-                self._spine = dict(zip(spine_flat.tolist(), zip(*self.solve_grid(spine_flat, self.shape[:-1],
-                                                                                 self.x_nominal))))
+            k, spine = self.spine()
             n_line = self.shape[-1]
             first = int(block[0]) // n_line
             need = range(first, first + len(block) // n_line)
@@ -1214,7 +1221,7 @@ class _Scanner:
                 n_lines = max(need.stop - start, LOOKAHEAD_POINTS // n_line)
                 todo = np.arange(start, min(start + n_lines, len(self.values) // n_line))
                 lines = todo[:, None] * n_line + np.arange(n_line)
-                starts = [self._spine[int(l[k])] for l in lines]
+                starts = [spine[int(l[k])] for l in lines]
                 X0 = np.array([s[0] for s in starts])
                 e0 = np.array([s[1] for s in starts])
                 Xl, el = self.solve_lines_from(X0, e0 <= self.closed_rtol, self.values[lines], k, e0)
@@ -1534,13 +1541,10 @@ def close_spine(loaded: LoadedMechanism, axes: Sequence[ScanAxis], end_effector:
     """The :class:`GridSpine` of the grid of ``axes`` (two or more), closed from the nominal
     pose as :func:`scan` closes it for the whole grid: a block of rows scanned with it
     (``scan(..., spine=)``) continues its lines from the same points, wherever it runs."""
-    tol = tol or Tolerances()
-    sc = _Scanner(loaded, list(axes), end_effector, dict(at or {}), tol, use_limits)
+    sc = _Scanner(loaded, list(axes), end_effector, dict(at or {}), tol or Tolerances(), use_limits)
+    k, points = sc.spine()
     n_last = sc.shape[-1]
-    k = sc._nearest(sc.values[np.arange(n_last)], sc.x_nominal)
-    spine_flat = np.arange(k, len(sc.values), n_last)
-    X, err = sc.solve_grid(spine_flat, sc.shape[:-1], sc.x_nominal)
-    return GridSpine(k, {line: (X[line], err[line]) for line in range(len(spine_flat))})
+    return GridSpine(k, {flat // n_last: point for flat, point in points.items()})
 
 
 def scan(model, vary: Sequence[ScanAxis | str], *, loops=None, end_effector: str | None = None,
